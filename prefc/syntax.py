@@ -1,0 +1,395 @@
+"""Parsing .pref text into the syntax tree (Lark LALR), with located syntax errors.
+
+Lark's LALR parser and its non-recursive transformer never recurse, so a pathological input
+(10,000 nested parentheses) is rejected by the depth check (E0104), not by Python.
+"""
+
+from __future__ import annotations
+
+from functools import cache
+
+from lark import Lark, Token, v_args
+from lark.exceptions import (
+    UnexpectedCharacters,
+    UnexpectedEOF,
+    UnexpectedInput,
+    UnexpectedToken,
+    VisitError,
+)
+from lark.visitors import Transformer_NonRecursive
+
+from prefc import ast
+from prefc.diagnostics import Diagnostic, PrefcError
+from prefc.source import SourceFile, Span
+
+MAX_DEPTH = 200  # expression nesting; deeper input gets E0104
+
+_PRETTY = {
+    "NAME": "a name",
+    "INT": "an integer",
+    "DECIMAL": "a number",
+    "STRING": "a string",
+    "PRIMED": "a primed variable (x')",
+    "SIGNED_NUMBER": "a number",
+    "PREF_OP": "`>`, `>=`, `~` or `<>`",
+    "RELOP": "a comparison",
+    "ADDOP": "`+` or `-`",
+    "MULOP": "`*` or `/`",
+    "$END": "end of input",
+}
+
+
+class DepthError(Exception):
+    def __init__(self, start: int, end: int):
+        self.start, self.end = start, end
+
+
+@cache
+def _parser() -> Lark:
+    return Lark.open_from_package(
+        "grammar",
+        "pref.lark",
+        ("",),
+        parser="lalr",
+        propagate_positions=True,
+        maybe_placeholders=True,
+    )
+
+
+def _depth(*nodes: object) -> int:
+    return max((getattr(n, "_depth", 0) for n in nodes), default=0)
+
+
+class _Builder(Transformer_NonRecursive):
+    """Turns the parse tree into ast nodes without recursion (deep input is safe)."""
+
+    def __init__(self, source: SourceFile):
+        super().__init__()
+        self.source = source
+
+    def span(self, meta) -> Span:
+        if getattr(meta, "empty", True):
+            return Span(self.source, 0, 0)
+        return Span(self.source, meta.start_pos, meta.end_pos)
+
+    def tok(self, token: Token) -> Span:
+        return Span(self.source, token.start_pos, token.end_pos)
+
+    def ident(self, token: Token) -> ast.Ident:
+        return ast.Ident(str(token), self.tok(token))
+
+    def expr(self, node: ast.Expr, *children: object) -> ast.Expr:
+        depth = _depth(*children) + 1
+        if depth > MAX_DEPTH:
+            raise DepthError(node.span.start, node.span.end)
+        object.__setattr__(node, "_depth", depth)
+        return node
+
+    # ---- expressions ----
+    @v_args(meta=True)
+    def name(self, meta, children):
+        return self.expr(ast.Name(self.span(meta), str(children[0])))
+
+    @v_args(meta=True)
+    def call(self, meta, children):
+        args = tuple(c for c in children[1:] if c is not None)
+        return self.expr(ast.Call(self.span(meta), self.ident(children[0]), args), *args)
+
+    @v_args(meta=True)
+    def int_lit(self, meta, children):
+        return self.expr(ast.IntLit(self.span(meta), int(children[0])))
+
+    @v_args(meta=True)
+    def real_lit(self, meta, children):
+        return self.expr(ast.RealLit(self.span(meta), str(children[0])))
+
+    @v_args(meta=True)
+    def true_lit(self, meta, children):
+        return self.expr(ast.BoolLit(self.span(meta), True))
+
+    @v_args(meta=True)
+    def false_lit(self, meta, children):
+        return self.expr(ast.BoolLit(self.span(meta), False))
+
+    @v_args(meta=True)
+    def last_lit(self, meta, children):
+        return self.expr(ast.LastLit(self.span(meta)))
+
+    @v_args(meta=True)
+    def unop(self, meta, children):
+        op, operand = children
+        op = "!" if str(op) in ("!", "~") else str(op)
+        return self.expr(ast.Unary(self.span(meta), op, operand), operand)
+
+    @v_args(meta=True)
+    def negate(self, meta, children):
+        return self.expr(ast.Unary(self.span(meta), "-", children[0]), children[0])
+
+    @v_args(meta=True)
+    def binop(self, meta, children):
+        left, op, right = children
+        op = {"<=>": "<->", "=>": "->", "||": "|", "&&": "&"}.get(str(op), str(op))
+        return self.expr(ast.Binary(self.span(meta), op, left, right), left, right)
+
+    @v_args(meta=True)
+    def ite(self, meta, children):
+        return self.expr(ast.Ite(self.span(meta), *children), *children)
+
+    # ---- items ----
+    def start(self, children):
+        return list(children)
+
+    @v_args(meta=True)
+    def import_stmt(self, meta, children):
+        tok = children[0]
+        return ast.Import(self.span(meta), str(tok)[1:-1], self.tok(tok))
+
+    def const_type(self, children):
+        return str(children[0])
+
+    @v_args(meta=True)
+    def const_decl(self, meta, children):
+        type_, name, value = children
+        return ast.ConstDecl(self.span(meta), type_, self.ident(name), value)
+
+    @v_args(meta=True)
+    def prop_decl(self, meta, children):
+        return ast.PropDecl(self.span(meta), self.ident(children[0]), children[1])
+
+    @v_args(meta=True)
+    def def_decl(self, meta, children):
+        name, *params, body = children
+        params = tuple(self.ident(p) for p in params if p is not None)
+        return ast.DefDecl(self.span(meta), self.ident(name), params, body)
+
+    @v_args(meta=True)
+    def def_const(self, meta, children):
+        return ast.DefDecl(self.span(meta), self.ident(children[0]), (), children[1])
+
+    @v_args(meta=True)
+    def goal_decl(self, meta, children):
+        return ast.GoalDecl(self.span(meta), self.ident(children[0]), children[1])
+
+    @v_args(meta=True)
+    def formula_decl(self, meta, children):
+        return ast.FormulaDecl(self.span(meta), self.ident(children[0]), children[1])
+
+    @v_args(meta=True)
+    def prefer_block(self, meta, children):
+        return ast.Prefer(self.span(meta), tuple(children))
+
+    @v_args(meta=True)
+    def pref_chain(self, meta, children):
+        goals = tuple(self.ident(t) for t in children[0::2])
+        ops = tuple(self.ident(t) for t in children[1::2])
+        return ast.PrefChain(self.span(meta), goals, ops)
+
+    @v_args(meta=True)
+    def options_block(self, meta, children):
+        return ast.Options(self.span(meta), tuple(children))
+
+    @v_args(meta=True)
+    def option(self, meta, children):
+        key, value = children
+        if isinstance(value, Token):
+            span = self.tok(value)
+            text = str(value)
+            if value.type == "STRING":
+                parsed: str | int | float | bool = text[1:-1]
+            elif value.type == "SIGNED_NUMBER":
+                parsed = float(text) if any(c in text for c in ".eE") else int(text)
+            else:
+                parsed = text
+        else:
+            parsed, span = value
+        return ast.OptionEntry(self.span(meta), self.ident(key), parsed, span)
+
+    @v_args(meta=True)
+    def true_value(self, meta, children):
+        return (True, self.span(meta))
+
+    @v_args(meta=True)
+    def false_value(self, meta, children):
+        return (False, self.span(meta))
+
+    @v_args(meta=True)
+    def alphabet_named(self, meta, children):
+        return ast.Alphabet(self.span(meta), self.ident(children[0]))
+
+    @v_args(meta=True)
+    def alphabet_letters(self, meta, children):
+        letters = tuple(c for c in children if c is not None)
+        kind = ast.Ident("letters", self.span(meta))
+        return ast.Alphabet(self.span(meta), kind, letters)
+
+    @v_args(meta=True)
+    def letter(self, meta, children):
+        props = tuple(self.ident(t) for t in children if t is not None)
+        return ast.LetterLit(self.span(meta), props)
+
+    # ---- mdp ----
+    @v_args(meta=True)
+    def mdp_block(self, meta, children):
+        return ast.MdpBlock(self.span(meta), tuple(children))
+
+    @v_args(meta=True)
+    def module(self, meta, children):
+        name, *items = children
+        variables = tuple(i for i in items if isinstance(i, ast.VarDecl))
+        commands = tuple(i for i in items if isinstance(i, ast.Command))
+        return ast.Module(self.span(meta), self.ident(name), variables, commands)
+
+    @v_args(meta=True)
+    def var_decl(self, meta, children):
+        name, type_, init = children
+        return ast.VarDecl(self.span(meta), self.ident(name), type_, init)
+
+    @v_args(meta=True)
+    def range_type(self, meta, children):
+        return ast.RangeType(children[0], children[1], self.span(meta))
+
+    @v_args(meta=True)
+    def bool_type(self, meta, children):
+        return ast.BoolType(self.span(meta))
+
+    @v_args(meta=True)
+    def command(self, meta, children):
+        action, guard, branches = children
+        action_ident = self.ident(action) if action is not None else None
+        return ast.Command(self.span(meta), action_ident, guard, tuple(branches))
+
+    def branches(self, children):
+        return list(children)
+
+    @v_args(meta=True)
+    def prob_branch(self, meta, children):
+        prob, (kind, assignments) = children
+        return ast.Branch(self.span(meta), prob, kind, assignments)
+
+    @v_args(meta=True)
+    def sure_branch(self, meta, children):
+        kind, assignments = children[0]
+        return ast.Branch(self.span(meta), None, kind, assignments)
+
+    def end_update(self, children):
+        return ("end", ())
+
+    def skip_update(self, children):
+        return ("skip", ())
+
+    def assignments(self, children):
+        return ("assign", tuple(children))
+
+    @v_args(meta=True)
+    def assignment(self, meta, children):
+        primed, value = children
+        var = ast.Ident(str(primed)[:-1], Span(self.source, primed.start_pos, primed.end_pos - 1))
+        return ast.Assignment(self.span(meta), var, value)
+
+    @v_args(meta=True)
+    def terminate_decl(self, meta, children):
+        return ast.TerminateWhen(self.span(meta), children[0])
+
+    @v_args(meta=True)
+    def state_decl(self, meta, children):
+        name, letter, init = children
+        return ast.StateDecl(self.span(meta), self.ident(name), letter.props, init is not None)
+
+    @v_args(meta=True)
+    def explicit_transition(self, meta, children):
+        action, source, branches = children
+        return ast.ExplicitTransition(
+            self.span(meta), self.ident(action), self.ident(source), tuple(branches)
+        )
+
+    def explicit_branches(self, children):
+        return list(children)
+
+    @v_args(meta=True)
+    def explicit_branch(self, meta, children):
+        if len(children) == 1:
+            return ast.ExplicitBranch(self.span(meta), None, children[0])
+        return ast.ExplicitBranch(self.span(meta), children[0], children[1])
+
+    def explicit_target(self, children):
+        return self.ident(children[0])
+
+    def end_target(self, children):
+        return None
+
+
+def _expected(exc: UnexpectedToken | UnexpectedEOF) -> str:
+    names = sorted(getattr(exc, "expected", None) or getattr(exc, "accepts", None) or [])
+    parser = _parser()
+    shown: list[str] = []
+    for n in names:
+        if n in _PRETTY:
+            shown.append(_PRETTY[n])
+            continue
+        try:
+            pattern = parser.get_terminal(n).pattern
+        except KeyError:
+            shown.append(n.lower())
+            continue
+        shown.append(f"`{pattern.value}`" if pattern.type == "str" else n.lower())
+    shown = sorted(set(shown))
+    if len(shown) > 8:
+        shown = [*shown[:8], "..."]
+    return ", ".join(shown)
+
+
+def _syntax_diagnostic(source: SourceFile, exc: UnexpectedInput) -> Diagnostic:
+    if isinstance(exc, UnexpectedCharacters):
+        pos = exc.pos_in_stream
+        char = source.text[pos] if pos < len(source.text) else ""
+        return Diagnostic.error(
+            "E0101",
+            f"unexpected character {char!r}",
+            Span(source, pos, pos + 1),
+            help="remove it, or check the operator spelling",
+        )
+    if isinstance(exc, UnexpectedToken) and exc.token.type != "$END":
+        tok = exc.token
+        start = tok.start_pos if tok.start_pos is not None else len(source.text)
+        end = tok.end_pos if tok.end_pos is not None else start
+        return Diagnostic.error(
+            "E0102",
+            f"unexpected `{tok}`",
+            Span(source, start, max(end, start + 1)),
+            help=f"expected {_expected(exc)}",
+        )
+    end = len(source.text)
+    return Diagnostic.error(
+        "E0103",
+        "unexpected end of input",
+        Span(source, end, end),
+        help=f"expected {_expected(exc)}",
+    )  # type: ignore[arg-type]
+
+
+def parse(source: SourceFile) -> ast.SpecFile:
+    """Parse one file; raises PrefcError with a located diagnostic on bad input."""
+    try:
+        tree = _parser().parse(source.text)
+        try:
+            items = _Builder(source).transform(tree)
+        except VisitError as exc:
+            raise exc.orig_exc from None
+    except DepthError as exc:
+        raise PrefcError(
+            [
+                Diagnostic.error(
+                    "E0104",
+                    f"expression nests deeper than {MAX_DEPTH} levels",
+                    Span(source, exc.start, min(exc.end, exc.start + 1)),
+                    help="split it with `def` macros",
+                )
+            ]
+        ) from None
+    except UnexpectedInput as exc:
+        raise PrefcError([_syntax_diagnostic(source, exc)]) from None
+    except RecursionError:
+        raise PrefcError(
+            [Diagnostic.error("E0104", "input nests too deeply", Span(source, 0, 1))]
+        ) from None
+    return ast.SpecFile(source.path, items)
