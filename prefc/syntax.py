@@ -53,6 +53,7 @@ def _parser() -> Lark:
         parser="lalr",
         propagate_positions=True,
         maybe_placeholders=True,
+        start=["start", "expr"],
     )
 
 
@@ -63,17 +64,18 @@ def _depth(*nodes: object) -> int:
 class _Builder(Transformer_NonRecursive):
     """Turns the parse tree into ast nodes without recursion (deep input is safe)."""
 
-    def __init__(self, source: SourceFile):
+    def __init__(self, source: SourceFile, offset: int = 0):
         super().__init__()
         self.source = source
+        self.offset = offset  # where the parsed text starts inside source.text
 
     def span(self, meta) -> Span:
         if getattr(meta, "empty", True):
-            return Span(self.source, 0, 0)
-        return Span(self.source, meta.start_pos, meta.end_pos)
+            return Span(self.source, self.offset, self.offset)
+        return Span(self.source, meta.start_pos + self.offset, meta.end_pos + self.offset)
 
     def tok(self, token: Token) -> Span:
-        return Span(self.source, token.start_pos, token.end_pos)
+        return Span(self.source, token.start_pos + self.offset, token.end_pos + self.offset)
 
     def ident(self, token: Token) -> ast.Ident:
         return ast.Ident(str(token), self.tok(token))
@@ -338,9 +340,10 @@ def _expected(exc: UnexpectedToken | UnexpectedEOF) -> str:
     return ", ".join(shown)
 
 
-def _syntax_diagnostic(source: SourceFile, exc: UnexpectedInput) -> Diagnostic:
+def _syntax_diagnostic(source: SourceFile, exc: UnexpectedInput, offset: int, end: int
+                       ) -> Diagnostic:
     if isinstance(exc, UnexpectedCharacters):
-        pos = exc.pos_in_stream
+        pos = exc.pos_in_stream + offset
         char = source.text[pos] if pos < len(source.text) else ""
         return Diagnostic.error(
             "E0101",
@@ -350,15 +353,14 @@ def _syntax_diagnostic(source: SourceFile, exc: UnexpectedInput) -> Diagnostic:
         )
     if isinstance(exc, UnexpectedToken) and exc.token.type != "$END":
         tok = exc.token
-        start = tok.start_pos if tok.start_pos is not None else len(source.text)
-        end = tok.end_pos if tok.end_pos is not None else start
+        start = tok.start_pos + offset if tok.start_pos is not None else end
+        end = tok.end_pos + offset if tok.end_pos is not None else start
         return Diagnostic.error(
             "E0102",
             f"unexpected `{tok}`",
             Span(source, start, max(end, start + 1)),
             help=f"expected {_expected(exc)}",
         )
-    end = len(source.text)
     return Diagnostic.error(
         "E0103",
         "unexpected end of input",
@@ -369,10 +371,19 @@ def _syntax_diagnostic(source: SourceFile, exc: UnexpectedInput) -> Diagnostic:
 
 def parse(source: SourceFile) -> ast.SpecFile:
     """Parse one file; raises PrefcError with a located diagnostic on bad input."""
+    return ast.SpecFile(source.path, _run(source, 0, len(source.text), "start"))
+
+
+def parse_expression(source: SourceFile, start: int, end: int) -> ast.Expr:
+    """Parse source.text[start:end] as one expression (spans stay in source)."""
+    return _run(source, start, end, "expr")
+
+
+def _run(source: SourceFile, begin: int, end: int, rule: str):
     try:
-        tree = _parser().parse(source.text)
+        tree = _parser().parse(source.text[begin:end], start=rule)
         try:
-            items = _Builder(source).transform(tree)
+            result = _Builder(source, begin).transform(tree)
         except VisitError as exc:
             raise exc.orig_exc from None
     except DepthError as exc:
@@ -387,9 +398,9 @@ def parse(source: SourceFile) -> ast.SpecFile:
             ]
         ) from None
     except UnexpectedInput as exc:
-        raise PrefcError([_syntax_diagnostic(source, exc)]) from None
+        raise PrefcError([_syntax_diagnostic(source, exc, begin, end)]) from None
     except RecursionError:
         raise PrefcError(
-            [Diagnostic.error("E0104", "input nests too deeply", Span(source, 0, 1))]
+            [Diagnostic.error("E0104", "input nests too deeply", Span(source, begin, begin + 1))]
         ) from None
-    return ast.SpecFile(source.path, items)
+    return result
