@@ -1,0 +1,1 @@
+"""Backends read the compiled IR and write other tools' formats (DOT, JSON, PRISM, DRN)."""

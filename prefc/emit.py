@@ -1,0 +1,86 @@
+"""`prefc compile --emit X`: one function per output, each reading the compiled IR."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from prefc.diagnostics import Diagnostic, PrefcError
+from prefc.pipeline import Compiled
+
+
+def _dump(document: object) -> str:
+    return json.dumps(document, indent=2)
+
+
+def _need_mdp(compiled: Compiled, what: str):
+    if compiled.mdp is None:
+        raise PrefcError([Diagnostic.error("E0514", f"--emit {what} needs a spec with an "
+                                           "`mdp { }` block")])
+    return compiled.mdp
+
+
+def emit(compiled: Compiled, what: str, *, order: str = "weak",
+         output: Path | None = None) -> str | None:
+    """The text to write for one --emit kind (None when the emitter wrote files itself)."""
+    if what == "pdfa":
+        from prefc.pdfa import pdfa_to_json
+
+        return _dump(pdfa_to_json(compiled.pdfa))
+    if what == "dot":
+        from prefc.backends.dot import pdfa_to_dot
+
+        return pdfa_to_dot(compiled.pdfa, compiled.name)
+    if what == "stats":
+        return _dump(stats(compiled, order))
+    if what == "mdp":
+        from prefc.mdp import mdp_to_json
+
+        return _dump(mdp_to_json(_need_mdp(compiled, what)))
+    if what == "json":
+        from prefc.pdfa import pdfa_to_json
+
+        doc: dict[str, object] = {"format": "prefc.compiled/1", "spec": compiled.name,
+                                  "pdfa": pdfa_to_json(compiled.pdfa)}
+        if compiled.mdp is not None:
+            from prefc.mdp import mdp_stats
+
+            doc["mdp"] = mdp_stats(compiled.mdp)
+        return _dump(doc)
+    if what == "objectives":
+        from prefc.objectives import objectives_document
+
+        return _dump(objectives_document(compiled.pdfa, order))
+    if what == "prism":
+        from prefc.backends.prism import write_prism
+
+        write_prism(compiled, order, output)
+        return None
+    if what == "drn":
+        from prefc.backends.drn import product_to_drn
+        from prefc.product import build_product
+
+        product = build_product(_need_mdp(compiled, what), compiled.pdfa)
+        return product_to_drn(product, compiled.pdfa, order)
+    raise ValueError(what)
+
+
+def stats(compiled: Compiled, order: str = "weak") -> dict[str, object]:
+    doc: dict[str, object] = {}
+    if compiled.mdp is not None:
+        from prefc.mdp import mdp_stats
+
+        doc["mdp"] = mdp_stats(compiled.mdp)
+    doc["pdfa"] = {"states": compiled.pdfa.n_states, "nodes": compiled.pdfa.n_nodes,
+                   "letters": len(compiled.pdfa.alphabet), "goals": len(compiled.pdfa.goals)}
+    if compiled.mdp is not None:
+        try:
+            from prefc.product import build_product
+        except ModuleNotFoundError:
+            pass
+        else:
+            product = build_product(compiled.mdp, compiled.pdfa)
+            doc["product"] = {"states": product.n_states, "choices": product.n_choices,
+                              "transitions": product.n_transitions}
+    doc["timings"] = {k: round(v, 6) for k, v in compiled.timings.items()}
+    return doc
