@@ -211,24 +211,30 @@ class Diagnostic:
         }
 
 
-def _snippet(span: Span, indent: str) -> list[str]:
+def _snippet(span: Span, indent: str, width_limit: int = 100) -> list[str]:
+    """The source line with a caret under the span; long lines are cut around the caret."""
     line = span.line
     text = span.source.line_text(line)
     if not text and span.start >= len(span.source.text) and line > 1:
-        line -= 1  # end of input: point after the last line's text
+        line -= 1  # end of input: point just after the last line's text
         text = span.source.line_text(line)
         col = len(text) + 1
     else:
         col = span.column
     end_line, end_col = span.source.line_col(max(span.end, span.start + 1))
     width = (end_col - col) if end_line == line else len(text) - col + 1
-    width = max(1, width)
-    gutter = str(line)
+    width = max(1, min(width, width_limit // 2))
     shown = text.expandtabs(1)
-    return [
-        f"{indent}{gutter} | {shown}",
-        f"{indent}{' ' * len(gutter)} | {' ' * (col - 1)}{'^' * width}",
-    ]
+    if len(shown) > width_limit:  # keep a window around the caret
+        left = max(0, col - 1 - width_limit // 3)
+        right = min(len(shown), left + width_limit)
+        prefix = "..." if left > 0 else ""
+        suffix = "..." if right < len(shown) else ""
+        shown = prefix + shown[left:right] + suffix
+        col = col - left + len(prefix)
+    gutter = str(line)
+    return [f"{indent}{gutter} | {shown}",
+            f"{indent}{' ' * len(gutter)} | {' ' * (col - 1)}{'^' * width}"]
 
 
 class PrefcError(Exception):

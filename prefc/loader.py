@@ -6,11 +6,11 @@ items in import order, each still pointing at its own file through its spans.
 
 from __future__ import annotations
 
-from importlib import resources
 from pathlib import Path
 
 from prefc import ast
 from prefc.diagnostics import Diagnostic, PrefcError, Reporter
+from prefc.resources import stdlib_dir
 from prefc.source import SourceFile, Span
 from prefc.syntax import parse
 
@@ -32,10 +32,9 @@ def read_source(path: str | Path, *, origin: Span | None = None) -> SourceFile:
 
 def _stdlib_source(name: str, origin: Span) -> SourceFile:
     rel = name[len(STDLIB_PREFIX):]
-    resource = resources.files("stdlib_specs").joinpath("std", *rel.split("/"))
-    if not resource.is_file():
-        available = sorted(p.name for p in resources.files("stdlib_specs").joinpath("std")
-                           .iterdir() if p.name.endswith(".pref"))
+    resource = stdlib_dir().joinpath(*rel.split("/"))
+    if ".." in rel.split("/") or not resource.is_file():
+        available = sorted(p.name for p in stdlib_dir().iterdir() if p.name.endswith(".pref"))
         raise PrefcError([Diagnostic.error(
             "E0205", f"no standard library module `{name}`", origin,
             help="available: " + ", ".join(f"std/{a}" for a in available))])

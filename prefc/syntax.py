@@ -20,6 +20,7 @@ from lark.visitors import Transformer_NonRecursive
 
 from prefc import ast
 from prefc.diagnostics import Diagnostic, PrefcError
+from prefc.resources import grammar_text
 from prefc.source import SourceFile, Span
 
 MAX_DEPTH = 200  # expression nesting; deeper input gets E0104
@@ -46,10 +47,8 @@ class DepthError(Exception):
 
 @cache
 def _parser() -> Lark:
-    return Lark.open_from_package(
-        "grammar",
-        "pref.lark",
-        ("",),
+    return Lark(
+        grammar_text(),
         parser="lalr",
         propagate_positions=True,
         maybe_placeholders=True,
@@ -256,7 +255,7 @@ class _Builder(Transformer_NonRecursive):
 
     @v_args(meta=True)
     def command(self, meta, children):
-        action, guard, branches = children
+        action, guard, _arrow, branches = children
         action_ident = self.ident(action) if action is not None else None
         return ast.Command(self.span(meta), action_ident, guard, tuple(branches))
 
@@ -299,7 +298,7 @@ class _Builder(Transformer_NonRecursive):
 
     @v_args(meta=True)
     def explicit_transition(self, meta, children):
-        action, source, branches = children
+        action, source, _arrow, branches = children
         return ast.ExplicitTransition(
             self.span(meta), self.ident(action), self.ident(source), tuple(branches)
         )
