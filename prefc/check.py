@@ -238,13 +238,14 @@ def check(items: list[ast.Item]) -> CheckedSpec:
         first = items[0].span if items else None
         reporter.error("E0210", "the spec declares no goals", first,
                        help="add e.g. `goal reach = F done;`")
-    if goals:
+    if goals and not reporter.has_errors:
         in_prefer = {r.better for r in relations} | {r.worse for r in relations}
         if len(goals) > 1:
             for i, g in enumerate(goals):
                 if i not in in_prefer:
                     reporter.warning("W0303", f"goal `{g.name}` is not in the preference; it "
                                      "is incomparable to every other goal", g.span)
+    reporter.diagnostics = list(dict.fromkeys(reporter.diagnostics))  # macro bodies: once
     reporter.raise_if_errors()
     return CheckedSpec(items, props, goals, relations, options, alphabet,
                        mdps[0] if mdps else None, reporter.diagnostics)

@@ -10,7 +10,23 @@ from prefc.pipeline import Compiled
 
 
 def _dump(document: object) -> str:
-    return json.dumps(document, indent=2)
+    return dumps(document)
+
+
+def dumps(document: object, indent: int = 0) -> str:
+    """JSON with one item per line, but short lists of scalars kept on one line."""
+    pad = "  " * (indent + 1)
+    if isinstance(document, dict) and document:
+        items = [f"{pad}{json.dumps(str(k))}: {dumps(v, indent + 1)}"
+                 for k, v in document.items()]
+        return "{\n" + ",\n".join(items) + "\n" + "  " * indent + "}"
+    if isinstance(document, list | tuple) and document:
+        flat = json.dumps(list(document), separators=(", ", ": "))
+        if len(flat) <= 100 and all(not isinstance(x, dict) for x in document):
+            return flat
+        items = [pad + dumps(v, indent + 1) for v in document]
+        return "[\n" + ",\n".join(items) + "\n" + "  " * indent + "]"
+    return json.dumps(document)
 
 
 def _need_mdp(compiled: Compiled, what: str):

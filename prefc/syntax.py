@@ -37,6 +37,11 @@ _PRETTY = {
     "ADDOP": "`+` or `-`",
     "MULOP": "`*` or `/`",
     "$END": "end of input",
+    "NOT": "`!`",
+    "IMPLIES": "`->`",
+    "IFF": "`<->`",
+    "OR": "`|`",
+    "AND": "`&`",
 }
 
 
@@ -360,10 +365,11 @@ def _syntax_diagnostic(source: SourceFile, exc: UnexpectedInput, offset: int, en
             Span(source, start, max(end, start + 1)),
             help=f"expected {_expected(exc)}",
         )
+    last = len(source.text[:end].rstrip())  # just after the last visible character
     return Diagnostic.error(
         "E0103",
         "unexpected end of input",
-        Span(source, end, end),
+        Span(source, last, last),
         help=f"expected {_expected(exc)}",
     )  # type: ignore[arg-type]
 

@@ -1,0 +1,1 @@
+import "E0206_import_cycle.pref";
