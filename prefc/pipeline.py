@@ -151,13 +151,20 @@ def _alphabet(spec: CheckedSpec, mdp: ExplicitMDP | None, options: Options
 
 
 def _dfa_compiler(alphabet: tuple[Letter, ...], backend: str):
-    from prefc.automata import ltlf_to_dfa_backend
+    from prefc.automata import BackendError, ltlf_to_dfa_backend
 
     cache: dict = {}
 
     def compile_dfa(formula):
         if formula not in cache:
-            cache[formula] = ltlf_to_dfa_backend(formula, alphabet, backend=backend)
+            try:
+                cache[formula] = ltlf_to_dfa_backend(formula, alphabet, backend=backend)
+            except BackendError as exc:
+                raise PrefcError([Diagnostic.error(
+                    "E0402", f"LTLf backend `{backend}` failed: {exc}",
+                    help="install MONA (`apt-get install mona`) and `pip install "
+                         "\"prefc[mona]\"`, or use the default --ltlf-backend native")]
+                ) from None
         return cache[formula]
 
     return compile_dfa
