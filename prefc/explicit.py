@@ -31,6 +31,15 @@ class ExplicitMDP:
     valuations: np.ndarray | None = None  # int64 (n_states, n_vars); s⊥'s row is all -1
     origin: Span | None = None  # the mdp block, for late diagnostics
     exact_probabilities: dict[int, str] = field(default_factory=dict)  # optional exact texts
+    # Added by the MDP compiler (all optional): the type of each variable ("int" | "bool"),
+    # the names of explicit-form states, and every probability exactly as
+    # probability_numerators[i] / probability_denominator (denominator 0: not known exactly).
+    # exact_probabilities holds the entries of transitions.data whose shortest float text
+    # (repr) is not exact, e.g. {17: "1/15"}; every other entry's repr is exact.
+    variable_types: tuple[str, ...] = ()
+    state_names: tuple[str, ...] = ()
+    probability_numerators: np.ndarray | None = None  # int64, parallel to transitions.data
+    probability_denominator: int = 0
 
     @property
     def n_states(self) -> int:
@@ -54,11 +63,21 @@ class ExplicitMDP:
         """A state valuation in source terms, e.g. ``(x=1, y=0)``; ``s⊥`` for the terminal."""
         if s == self.terminal:
             return "s⊥"
+        if self.state_names:
+            return self.state_names[s]
         if self.valuations is None or not self.variables:
             return f"s{s}"
-        vals = ", ".join(f"{v}={int(x)}" for v, x in zip(self.variables, self.valuations[s],
-                                                          strict=True))
+        types = self.variable_types or ("int",) * len(self.variables)
+        vals = ", ".join(
+            f"{v}={('true' if x else 'false') if t == 'bool' else int(x)}"
+            for v, t, x in zip(self.variables, types, self.valuations[s], strict=True)
+        )
         return f"({vals})"
+
+    def probability_text(self, i: int) -> str:
+        """The exact text of ``transitions.data[i]``: ``"1/15"`` or a decimal like ``"0.07"``."""
+        text = self.exact_probabilities.get(i)
+        return text if text is not None else repr(float(self.transitions.data[i]))
 
 
 def letter_sort_key(letter: Letter) -> tuple[int, tuple[str, ...]]:
