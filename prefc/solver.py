@@ -1,0 +1,609 @@
+"""Weighted-sum solving of the MOMDP for many weight vectors at once (DESIGN.md §4, §6).
+
+Weight vectors are the columns of one matrix. A terminal product state (s⊥, q) is worth the sum
+of the weights of the objectives containing q's node. States are solved level by level over the
+condensation of the state graph (strongly connected components, topologically ordered): a level
+of single acyclic states takes one exact Bellman step (backward induction); a level holding
+cycles is solved by policy iteration warm-started by value iteration, which ends with exact
+values (a linear solve per policy) and a Bellman residual below the tolerance.
+
+Ties: among actions optimal for w (within ``tol``) the first is taken, except for weight
+vectors with a (near) zero entry, which are refined lexicographically: among the w-optimal
+actions, those best for the strictly positive secondary weight u = (1, ..., 1)/k. Every returned
+policy carries a certificate — a strictly positive weight vector for which it is optimal
+(w itself, or w + ε·u with the ε found from the Q tables) — and all returned value vectors are
+checked pairwise for nondominance.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.csgraph as csg
+import scipy.sparse.linalg as spla
+
+from prefc.diagnostics import Diagnostic, PrefcError
+from prefc.objectives import membership
+from prefc.product import ProductMDP
+
+TOL = 1e-12  # relative to the weight sum: ties and residuals
+CHUNK = 256  # weight columns per backward pass
+
+
+@dataclass
+class SolveResult:
+    weights: np.ndarray  # (m, k) as given
+    policy_index: np.ndarray  # (m,): row of ``policies`` used for each weight vector
+    policies: np.ndarray  # (u, n_states) int32: product choice row; -1 terminal or unreachable
+    values: np.ndarray  # (m, k): P(reach Zi) from the initial state
+    outcomes: np.ndarray  # (m, n_nodes): P(ending in node j)
+    optimum: np.ndarray  # (m,): the weighted optimum w·v found by the Bellman pass
+    certificates: np.ndarray  # (m, k): strictly positive weights the policy is optimal for
+    certified: np.ndarray  # (m,) bool: a strictly positive certificate was found
+    nondominated: bool  # no returned value vector dominates another (and all certified)
+    objectives: list[frozenset[int]] = field(default_factory=list)
+    stats: dict = field(default_factory=dict)
+
+    @property
+    def n_policies(self) -> int:
+        return int(self.policies.shape[0])
+
+
+def random_weights(k: int, m: int, seed: int = 0) -> np.ndarray:
+    """``m`` weight vectors drawn uniformly from the (k-1)-simplex, shape (m, k)."""
+    rng = np.random.default_rng(seed)
+    return rng.dirichlet(np.ones(k), size=m)
+
+
+def _bad(code: str, message: str) -> PrefcError:
+    return PrefcError([Diagnostic.error(code, message)])
+
+
+# ---- the solve plan: levels of the condensation ---------------------------------------------
+
+
+@dataclass
+class _Group:
+    lo: int  # slice of the level's states
+    hi: int
+    row_lo: int  # slice of the level's rows: row_lo + c·(hi-lo)
+    c: int  # choices per state
+
+
+@dataclass
+class _Level:
+    states: np.ndarray
+    rows: np.ndarray  # product rows, grouped as ``groups`` say
+    T: sp.csr_matrix  # transitions[rows]
+    groups: list[_Group]
+    cyclic: bool
+    base: np.ndarray | None = None  # first row (in T) of each state
+    count: np.ndarray | None = None  # choices of each state
+    cmax: int = 0
+    _TT: sp.csr_matrix | None = None
+
+    @property
+    def TT(self) -> sp.csr_matrix:
+        if self._TT is None:
+            self._TT = self.T.T.tocsr()
+        return self._TT
+
+
+@dataclass
+class Plan:
+    levels: list[_Level]  # solve order: nearest to the terminals first
+    acyclic: bool
+    n_components: int
+
+
+def state_graph(product: ProductMDP) -> sp.csr_matrix:
+    """(n, n) adjacency: x → y iff some choice of x reaches y."""
+    T = product.transitions
+    owner = product.choice_state()
+    rows = np.repeat(owner, np.diff(T.indptr))
+    g = sp.csr_matrix((np.ones(T.nnz, dtype=np.int8), (rows, T.indices)),
+                      shape=(product.n_states, product.n_states))
+    g.sum_duplicates()
+    return g
+
+
+def _levels_of(labels: np.ndarray, n_comp: int, g: sp.csr_matrix) -> np.ndarray:
+    """Height of each component in the condensation (0 = no successors), by Kahn layering."""
+    coo = g.tocoo()
+    a, b = labels[coo.row], labels[coo.col]
+    keep = a != b
+    cond = sp.csr_matrix((np.ones(int(keep.sum()), dtype=np.int8), (a[keep], b[keep])),
+                         shape=(n_comp, n_comp))
+    cond.sum_duplicates()
+    cond.data[:] = 1
+    outdeg = np.diff(cond.indptr).astype(np.int64)
+    pred = cond.T.tocsr()
+    height = np.full(n_comp, -1, dtype=np.int64)
+    layer = np.flatnonzero(outdeg == 0)
+    h = 0
+    while layer.size:
+        height[layer] = h
+        p = pred[layer].indices
+        dec = np.bincount(p, minlength=n_comp)
+        outdeg -= dec
+        layer = np.flatnonzero((outdeg == 0) & (dec > 0))
+        h += 1
+    return height
+
+
+def make_plan(product: ProductMDP) -> Plan:
+    """Levels of the condensation, each with its rows gathered and grouped by choice count."""
+    g = state_graph(product)
+    n_comp, labels = csg.connected_components(g, directed=True, connection="strong")
+    sizes = np.bincount(labels, minlength=n_comp)
+    selfloop = np.zeros(n_comp, dtype=bool)
+    diag = g.diagonal() > 0
+    selfloop[labels[diag]] = True
+    cyclic_comp = (sizes > 1) | selfloop
+    height = _levels_of(labels, n_comp, g)
+    st_height = height[labels]
+    counts = np.diff(product.row_starts)
+    term = product.is_terminal()
+    dead = (~term) & (counts == 0)
+    if dead.any():
+        raise _bad("E0506", f"{int(dead.sum())} product states have no choice and are not "
+                            f"terminal (first: product state {int(np.flatnonzero(dead)[0])})")
+    levels: list[_Level] = []
+    order = np.lexsort((np.arange(product.n_states), counts, st_height))
+    bounds = np.searchsorted(st_height[order], np.arange(st_height.max() + 2))
+    for h in range(1, st_height.max() + 1):
+        states = order[bounds[h]:bounds[h + 1]]
+        states = states[~term[states]]
+        if states.size == 0:
+            continue
+        c = counts[states]
+        rows = (np.repeat(product.row_starts[states], c)
+                + np.arange(int(c.sum())) - np.repeat(np.cumsum(c) - c, c))
+        groups = []
+        cuts = np.flatnonzero(np.diff(c)) + 1
+        starts = np.concatenate(([0], cuts))
+        ends = np.concatenate((cuts, [states.size]))
+        row_lo = 0
+        for lo, hi in zip(starts, ends, strict=True):
+            cc = int(c[lo])
+            groups.append(_Group(int(lo), int(hi), row_lo, cc))
+            row_lo += cc * int(hi - lo)
+        cyc = bool(cyclic_comp[labels[states]].any())
+        base = np.concatenate(([0], np.cumsum(c)[:-1])).astype(np.int64)
+        levels.append(_Level(states, rows, product.transitions[rows], groups, cyc,
+                             base, c.astype(np.int64), int(c.max())))
+    return Plan(levels, not bool(cyclic_comp.any()), int(n_comp))
+
+
+def improper_states(product: ProductMDP) -> np.ndarray:
+    """States of end components that avoid the terminals (empty iff every policy is proper)."""
+    T = product.transitions
+    owner = product.choice_state()
+    alive_rows = np.ones(product.n_choices, dtype=bool)
+    cand = ~product.is_terminal()
+    while True:
+        rows_ok = alive_rows & cand[owner]
+        r = np.flatnonzero(rows_ok)
+        sub = T[r]
+        ent_row = np.repeat(r, np.diff(sub.indptr))
+        g = sp.csr_matrix((np.ones(sub.nnz, dtype=np.int8), (owner[ent_row], sub.indices)),
+                          shape=(product.n_states, product.n_states))
+        _, labels = csg.connected_components(g, directed=True, connection="strong")
+        # a row stays if all its successors are candidates in its own component
+        same = (labels[sub.indices] == labels[owner[ent_row]]) & cand[sub.indices]
+        bad_rows = np.zeros(product.n_choices, dtype=bool)
+        bad_rows[ent_row[~same]] = True
+        new_alive = rows_ok & ~bad_rows
+        has = np.bincount(owner[new_alive], minlength=product.n_states) > 0
+        new_cand = cand & has
+        if np.array_equal(new_cand, cand) and np.array_equal(new_alive, alive_rows & rows_ok):
+            return np.flatnonzero(cand)
+        cand, alive_rows = new_cand, new_alive
+
+
+# ---- Bellman passes ------------------------------------------------------------------------
+
+
+def _take(q: np.ndarray, act: np.ndarray) -> np.ndarray:
+    return np.take_along_axis(q, act[:, None, :], axis=1)[:, 0, :]
+
+
+def _group_step(Qp, Qs, tol, allowed=None):
+    """Best actions of one group. Qp, Qs: (n, c, m) primary / secondary Q (Qs may be None)."""
+    if allowed is not None:
+        Qp = np.where(allowed, Qp, -np.inf)
+    bp = Qp.max(axis=1)
+    tie = Qp >= (bp - tol)[:, None, :]
+    if Qs is None:
+        return tie.argmax(axis=1), bp, None, None
+    Qm = np.where(tie, Qs, -np.inf)
+    bs = Qm.max(axis=1)
+    act = (Qm >= (bs - tol)[:, None, :]).argmax(axis=1)
+    vp, vs = _take(Qp, act), _take(Qs, act)
+    ds = Qs - vs[:, None, :]
+    gap = vp[:, None, :] - Qp
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where((~tie) & (ds > tol), gap / ds, np.inf)
+    eps = ratio.min(axis=(0, 1)) if ratio.size else np.full(Qp.shape[2], np.inf)
+    return act, vp, vs, eps
+
+
+def _level_step(level: _Level, Vp, Vs, act_out, tol, eps):
+    Qp_all = level.T @ Vp
+    Qs_all = level.T @ Vs if Vs is not None else None
+    m = Vp.shape[1]
+    for gr in level.groups:
+        n = gr.hi - gr.lo
+        sl = slice(gr.row_lo, gr.row_lo + gr.c * n)
+        Qp = Qp_all[sl].reshape(n, gr.c, m)
+        Qs = Qs_all[sl].reshape(n, gr.c, -1) if Qs_all is not None else None
+        act, vp, vs, e = _group_step(Qp, Qs, tol)
+        st = level.states[gr.lo:gr.hi]
+        Vp[st] = vp
+        if Vs is not None:
+            Vs[st] = vs
+            np.minimum(eps, e, out=eps)
+        act_out[st] = act
+
+
+def _q_groups(level: _Level, V: np.ndarray):
+    Q = level.T @ V
+    m = V.shape[1]
+    for gr in level.groups:
+        n = gr.hi - gr.lo
+        yield gr, Q[gr.row_lo:gr.row_lo + gr.c * n].reshape(n, gr.c, m)
+
+
+def _evaluate_block(level: _Level, V: np.ndarray, act: np.ndarray) -> None:
+    """Exact values of the level's states under local actions ``act`` (n_b × m), in place."""
+    states = level.states
+    base = np.zeros(states.size, dtype=np.int64)
+    for gr in level.groups:
+        base[gr.lo:gr.hi] = gr.row_lo + gr.c * np.arange(gr.hi - gr.lo)
+    chosen = base[:, None] + act  # (n_b, m) rows of level.T
+    Vz = V.copy()
+    Vz[states] = 0.0
+    keys, inv = np.unique(chosen.T, axis=0, return_inverse=True)
+    inv = inv.reshape(-1)
+    for u in range(keys.shape[0]):
+        cols = np.flatnonzero(inv == u)
+        sub = level.T[keys[u]]
+        A = sub[:, states]
+        b = sub @ Vz[:, cols]
+        M = (sp.identity(states.size, format="csc") - A).tocsc()
+        sol = spla.splu(M).solve(np.ascontiguousarray(b))
+        V[np.ix_(states, cols)] = sol.reshape(states.size, cols.size)
+
+
+def _solve_cyclic_level(level: _Level, V: np.ndarray, act_out: np.ndarray, tol: np.ndarray,
+                        allowed: list[np.ndarray] | None = None, sweeps: int = 200) -> None:
+    """Policy iteration over one level that holds cycles; values outside it are final."""
+    states = level.states
+    m = V.shape[1]
+    act = np.zeros((states.size, m), dtype=np.int64)
+    # value iteration warm start (from the current values, which are 0 or a lower bound)
+    for _ in range(sweeps):
+        delta = 0.0
+        for k, (gr, Q) in enumerate(_q_groups(level, V)):
+            if allowed is not None:
+                Q = np.where(allowed[k], Q, -np.inf)
+            new = Q.max(axis=1)
+            st = states[gr.lo:gr.hi]
+            delta = max(delta, float(np.max(np.abs(new - V[st]), initial=0.0)))
+            V[st] = new
+        if delta <= float(tol.min()):
+            break
+    for k, (gr, Q) in enumerate(_q_groups(level, V)):
+        if allowed is not None:
+            Q = np.where(allowed[k], Q, -np.inf)
+        act[gr.lo:gr.hi] = ((Q.max(axis=1) - tol)[:, None, :] <= Q).argmax(axis=1)
+    for _ in range(10_000):
+        _evaluate_block(level, V, act)
+        changed = False
+        for k, (gr, Q) in enumerate(_q_groups(level, V)):
+            if allowed is not None:
+                Q = np.where(allowed[k], Q, -np.inf)
+            cur = _take(Q, act[gr.lo:gr.hi])
+            best = Q.max(axis=1)
+            better = best > cur + tol
+            if better.any():
+                first = ((best - tol)[:, None, :] <= Q).argmax(axis=1)
+                a = act[gr.lo:gr.hi]
+                a[better] = first[better]
+                changed = True
+        if not changed:
+            break
+    act_out[states] = act
+
+
+def _solve_cyclic_lex(level, Vp, Vs, act_out, tol, eps) -> None:
+    """Lexicographic refinement on a cyclic level: optimise Vp, then Vs among its ties."""
+    tmp = np.zeros_like(act_out)
+    _solve_cyclic_level(level, Vp, tmp, tol)
+    allowed = []
+    for _gr, Q in _q_groups(level, Vp):
+        allowed.append((Q.max(axis=1) - tol)[:, None, :] <= Q)
+    _solve_cyclic_level(level, Vs, act_out, tol, allowed)
+    # certificate: gaps of non-optimal actions against secondary gains
+    act = act_out[level.states]
+    Qs_groups = list(_q_groups(level, Vs))
+    for k, (gr, Qp) in enumerate(_q_groups(level, Vp)):
+        a = act[gr.lo:gr.hi]
+        vp = _take(Qp, a)
+        Qs = Qs_groups[k][1]
+        vs = _take(Qs, a)
+        Vp[level.states[gr.lo:gr.hi]] = vp
+        ds = Qs - vs[:, None, :]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            r = np.where((~allowed[k]) & (ds > tol), (vp[:, None, :] - Qp) / ds, np.inf)
+        np.minimum(eps, r.min(axis=(0, 1)), out=eps)
+
+
+def bellman(product: ProductMDP, plan: Plan, term_values: np.ndarray,
+            secondary: np.ndarray | None, tol: np.ndarray):
+    """One backward pass. term_values: (n_terminal, m) primary rewards, secondary likewise.
+
+    Returns local actions (n_states × m, -1 at terminals), primary values (n_states × m) and
+    the certificate ε per column (inf when no secondary is given or nothing restricts it).
+    """
+    n, m = product.n_states, term_values.shape[1]
+    Vp = np.zeros((n, m))
+    Vp[product.terminal_states] = term_values
+    Vs = None
+    if secondary is not None:
+        Vs = np.zeros((n, m))
+        Vs[product.terminal_states] = secondary
+    act = np.full((n, m), -1, dtype=np.int16 if _max_c(plan) < 2**15 else np.int64)
+    eps = np.full(m, np.inf)
+    for level in plan.levels:
+        if not level.cyclic:
+            _level_step(level, Vp, Vs, act, tol, eps)
+        elif Vs is None:
+            _solve_cyclic_level(level, Vp, act, tol)
+        else:
+            _solve_cyclic_lex(level, Vp, Vs, act, tol, eps)
+    return act, Vp, eps
+
+
+def _max_c(plan: Plan) -> int:
+    return max((g.c for lv in plan.levels for g in lv.groups), default=1)
+
+
+# ---- policy evaluation ---------------------------------------------------------------------
+
+
+def to_rows(product: ProductMDP, act: np.ndarray) -> np.ndarray:
+    """Local actions (n_states × u) → product choice rows (n_states × u); -1 stays -1."""
+    rows = product.row_starts[:-1, None] + act.astype(np.int64)
+    return np.where(act >= 0, rows, -1)
+
+
+def _unique_rows(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(first index, inverse) of the identical rows of a 2-D integer array; exact."""
+    a = np.ascontiguousarray(a)
+    if a.shape[1] == 0:
+        return np.zeros(min(1, a.shape[0]), np.int64), np.zeros(a.shape[0], np.int64)
+    v = a.view(np.dtype((np.void, a.dtype.itemsize * a.shape[1]))).ravel()
+    _, first, inv = np.unique(v, return_index=True, return_inverse=True)
+    return first, inv.reshape(-1)
+
+
+def _unique_cols_fast(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(first index, inverse) of identical columns of a small-integer array.
+
+    Two random linear hashes computed in float64 (exact: the sums stay below 2**53), then an
+    exact comparison with each column's representative; a collision falls back to sorting.
+    """
+    if a.shape[0] == 0:
+        return np.zeros(min(1, a.shape[1]), np.int64), np.zeros(a.shape[1], np.int64)
+    r = _HASH_RNG.integers(1, 2**20, size=(2, a.shape[0])).astype(np.float64)
+    h = r @ a.astype(np.float64)
+    _, first, inv = np.unique(h.T.copy().view(np.dtype((np.void, 16))).ravel(),
+                              return_index=True, return_inverse=True)
+    inv = inv.reshape(-1)
+    if np.array_equal(a[:, first[inv]], a):
+        return first, inv
+    return _unique_rows(a.T)  # a hash collision: fall back to the exact sort
+
+
+_HASH_RNG = np.random.default_rng(20240611)
+
+
+def _forward_split(product: ProductMDP, plan: Plan, act: np.ndarray):
+    """Forward (occupancy) evaluation of the acyclic product for every column of ``act``.
+
+    Columns whose policies agree on every state reached so far share one mass vector; a group
+    splits only where its members act differently at a reached state, so the work grows
+    with the number of distinct *canonical* policies (actions at reached states only).
+    Returns (canonical local actions (n × g), terminal distribution (n_terminal × g),
+    group of each column (m,)).
+    """
+    n, m = act.shape
+    group_of = np.zeros(m, dtype=np.int64)
+    d = np.zeros((n, 1))
+    d[product.initial, 0] = 1.0
+    for level in reversed(plan.levels):
+        st = level.states
+        dl = d[st]
+        if not dl.any():
+            continue
+        live = np.flatnonzero(dl.any(axis=1))  # states some group reaches
+        la = np.where((dl[live] > 0)[:, group_of], act[st[live]], -1)
+        first, inv = _unique_cols_fast(np.vstack([group_of[None, :], la]))
+        parent = group_of[first]
+        if parent.size != d.shape[1] or not np.array_equal(parent, np.arange(parent.size)):
+            d = d[:, parent]
+        group_of = inv
+        A = la[:, first]  # (n_live, g): local action of each group at each live state
+        dl = d[st[live]]
+        base = level.base[live]
+        T_live = level.T[(base[:, None] + np.arange(level.cmax)).ravel()[
+            (np.arange(level.cmax)[None, :] < level.count[live][:, None]).ravel()]]
+        # row position of each (state, group) pick inside T_live
+        offs = np.concatenate(([0], np.cumsum(level.count[live])[:-1]))
+        M = np.zeros((T_live.shape[0], first.size))
+        i, j = np.nonzero(A >= 0)
+        M[offs[i] + A[i, j], j] = dl[i, j]
+        d += T_live.T @ M
+    _, rep = np.unique(group_of, return_index=True)
+    canon = np.where(d > 0, act[:, rep], -1)
+    return canon, d[product.terminal_states], group_of
+
+
+def _absorption(product: ProductMDP, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Terminal distribution and reached mask of one policy (product rows) by a linear solve."""
+    term = product.is_terminal()
+    nt = np.flatnonzero(~term)
+    P = product.transitions[rows[nt]]
+    A = (sp.identity(nt.size, format="csc") - P[:, nt].T).tocsc()
+    e = np.zeros(nt.size)
+    e[np.searchsorted(nt, product.initial)] = 1.0
+    y = np.maximum(np.atleast_1d(spla.spsolve(A, e)), 0.0) if nt.size else e
+    y[y < 1e-15] = 0.0
+    dist = P[:, product.terminal_states].T @ y
+    reached = np.zeros(product.n_states, dtype=bool)
+    reached[nt] = y > 0
+    reached[product.terminal_states] = dist > 0
+    return dist, reached
+
+
+def evaluate(product: ProductMDP, plan: Plan, act: np.ndarray):
+    """Evaluate the deterministic policies given as local actions (columns of ``act``).
+
+    Returns (canonical local actions (n × g): -1 at terminals and unreached states,
+    terminal distributions (n_terminal × g), group of each column (m,)).
+    """
+    if plan.acyclic:
+        return _forward_split(product, plan, act)
+    first, inv = _unique_rows(act.T)
+    canon = np.empty((act.shape[0], first.size), dtype=np.int64)
+    dist = np.zeros((product.terminal_states.size, first.size))
+    for j, col in enumerate(first):
+        rows = to_rows(product, act[:, col])
+        dist[:, j], reached = _absorption(product, rows)
+        canon[:, j] = np.where(reached, act[:, col], -1)
+    f2, inv2 = _unique_rows(canon.T)
+    return canon[:, f2], dist[:, f2], inv2[inv]
+
+
+def pareto_filter(values: np.ndarray, atol: float = 1e-9) -> np.ndarray:
+    """Mask of value vectors not dominated by another one (beyond ``atol``)."""
+    ge = (values[None, :, :] >= values[:, None, :] - atol).all(axis=2)  # [i, j]: j ≥ i
+    gt = (values[None, :, :] > values[:, None, :] + atol).any(axis=2)
+    return ~((ge & gt).any(axis=1))
+
+
+# ---- the entry point -----------------------------------------------------------------------
+
+
+def check_weights(weights: np.ndarray, k: int) -> np.ndarray:
+    w = np.atleast_2d(np.asarray(weights, dtype=np.float64))
+    if w.ndim != 2 or w.shape[1] != k:
+        raise _bad("E0601", f"each weight vector needs {k} entries (one per objective), "
+                            f"got shape {tuple(w.shape)}")
+    if not np.all(np.isfinite(w)) or (w < 0).any():
+        raise _bad("E0601", "weights must be finite and non-negative")
+    if (w.sum(axis=1) <= 0).any():
+        raise _bad("E0601", "a weight vector is all zeros")
+    return w
+
+
+def solve(product: ProductMDP, objectives: list[frozenset[int]], weights: np.ndarray, *,
+          refine: str = "auto", plan: Plan | None = None, check_proper: bool = True,
+          chunk: int = CHUNK) -> SolveResult:
+    """Optimal deterministic memoryless policies of the weighted sums, evaluated and checked.
+
+    ``refine``: "auto" refines columns whose smallest weight is below 1e-3 of their sum,
+    "all" refines every column, "none" none.
+    """
+    t0 = time.perf_counter()
+    k = len(objectives)
+    if k == 0:
+        raise _bad("E0601", "there are no objectives to weigh (a single preference node?)")
+    W = check_weights(weights, k)
+    m = W.shape[0]
+    stats: dict = {}
+    if plan is None:
+        plan = make_plan(product)
+    if check_proper and not plan.acyclic:
+        bad = improper_states(product)
+        if bad.size:
+            raise _bad("E0507", f"{bad.size} product states lie in an end component that "
+                                f"never terminates (first: product state {int(bad[0])}, "
+                                f"MDP state {int(product.mdp_state[bad[0]])})")
+    t1 = time.perf_counter()
+    stats["plan_s"] = t1 - t0
+    memb = membership(objectives, product.n_nodes)  # (n_nodes, k)
+    R = memb[product.terminal_node]  # (n_terminal, k)
+    wsum = W.sum(axis=1)
+    need = {"auto": W.min(axis=1) < 1e-3 * wsum, "all": np.ones(m, bool),
+            "none": np.zeros(m, bool)}[refine]
+    u_sec = np.full(k, 1.0 / k)
+    eps = np.full(m, np.inf)
+    optimum = np.zeros(m)
+    n = product.n_states
+    act_all = np.full((n, m), -1, dtype=np.int16 if _max_c(plan) < 2**15 else np.int64)
+    ta = time.perf_counter()
+    for refined in (False, True):
+        cols_all = np.flatnonzero(need == refined)
+        for start in range(0, cols_all.size, chunk):
+            cols = cols_all[start:start + chunk]
+            Wc = W[cols].T  # (k, c)
+            tol = TOL * np.maximum(wsum[cols], 1e-300)
+            sec = (R @ np.repeat(u_sec[:, None], cols.size, axis=1)) if refined else None
+            act, Vp, e = bellman(product, plan, R @ Wc, sec, tol)
+            optimum[cols] = Vp[product.initial]
+            eps[cols] = e
+            act_all[:, cols] = act
+    tb = time.perf_counter()
+    known: dict[bytes, int] = {}
+    pol_list: list[np.ndarray] = []
+    dist_list: list[np.ndarray] = []
+    policy_index = np.zeros(m, dtype=np.int64)
+    for start in range(0, m, 4 * chunk):
+        canon, dist, group_of = evaluate(product, plan, act_all[:, start:start + 4 * chunk])
+        rows = to_rows(product, canon).astype(np.int32)
+        gid = np.empty(canon.shape[1], dtype=np.int64)
+        for g in range(canon.shape[1]):
+            key = rows[:, g].tobytes()
+            if key not in known:
+                known[key] = len(pol_list)
+                pol_list.append(rows[:, g])
+                dist_list.append(dist[:, g])
+            gid[g] = known[key]
+        policy_index[start:start + 4 * chunk] = gid[group_of]
+    t_solve, t_eval = tb - ta, time.perf_counter() - tb
+    pol_first, term_dist_u = pol_list, dist_list
+    policies = (np.stack(pol_first) if pol_first
+                else np.zeros((0, product.n_states), dtype=np.int32))
+    tdist = np.stack(term_dist_u, axis=1) if term_dist_u else np.zeros((R.shape[0], 0))
+    node_out = np.zeros((product.n_nodes, tdist.shape[1]))
+    np.add.at(node_out, product.terminal_node, tdist)
+    outcomes_u = node_out.T  # (u, n_nodes)
+    values_u = outcomes_u @ memb  # (u, k)
+    outcomes = outcomes_u[policy_index]
+    values = values_u[policy_index]
+    # certificates and checks
+    # w itself when strictly positive; w + ε·u (ε from the Q tables) for refined columns
+    step = np.where(np.isfinite(eps), 0.5 * np.minimum(eps, 1.0), 1.0)
+    cert = np.where(need[:, None], W + step[:, None] * u_sec, W)
+    certified = np.where(need, eps > 0, W.min(axis=1) > 0)
+    pareto = pareto_filter(values_u) if values_u.size else np.ones(0, bool)
+    mass_err = float(np.max(np.abs(outcomes_u.sum(axis=1) - 1.0), initial=0.0))
+    opt_err = float(np.max(np.abs((W * values).sum(axis=1) - optimum), initial=0.0))
+    nondominated = bool(pareto.all() and certified.all() and mass_err < 1e-9
+                        and opt_err < 1e-9 * max(1.0, float(wsum.max())))
+    stats.update({
+        "states": product.n_states, "choices": product.n_choices,
+        "transitions": product.n_transitions, "levels": len(plan.levels),
+        "acyclic": plan.acyclic, "weights": m, "objectives": k,
+        "refined": int(need.sum()),
+        "policies": int(policies.shape[0]), "solve_s": t_solve, "evaluate_s": t_eval,
+        "total_s": time.perf_counter() - t0, "max_mass_error": mass_err,
+        "max_optimum_error": opt_err, "dominated_policies": int((~pareto).sum()),
+    })
+    return SolveResult(W, policy_index, policies, values, outcomes, optimum, cert, certified,
+                       nondominated, list(objectives), stats)
