@@ -89,6 +89,10 @@ def _parse_const_text(text: str, type_: str) -> int | Fraction | bool | None:
         return None
 
 
+def _article(type_: str) -> str:
+    return f"an {type_}" if type_ == "int" else f"a {type_}"
+
+
 class _Consts(Mapping[str, ConstSym]):
     """All constants, each resolved on first use (so declaration order does not matter)."""
 
@@ -125,7 +129,7 @@ class _Consts(Mapping[str, ConstSym]):
             if parsed is None:
                 self.reporter.error(
                     "E0212",
-                    f"-D {name}={self.overrides[name]}: `{name}` is a {type_} constant",
+                    f"-D {name}={self.overrides[name]}: `{name}` is {_article(type_)} constant",
                     decl.name.span,
                     help={"bool": "use true or false", "int": "use an integer like 10"}.get(
                         type_, "use a number like 0.7 or 1/3"
@@ -346,8 +350,6 @@ def _compile_model(
                 )
                 continue
             var = _declare_var(decl, mi, const_scope, reporter)
-            if var is None:
-                continue
             var_index[name] = len(variables)
             cm.vars.append(len(variables))
             variables.append(var)
@@ -388,21 +390,19 @@ def _compile_model(
     return model, consts, scope
 
 
-def _declare_var(decl: ast.VarDecl, module: int, scope: Scope, reporter: Reporter) -> _Var | None:
+def _declare_var(decl: ast.VarDecl, module: int, scope: Scope, reporter: Reporter) -> _Var:
+    """A variable; after a reported error it still exists (range [0..0]) to avoid cascades."""
     name = decl.name.name
     if isinstance(decl.type, ast.BoolType):
         type_, lo, hi = "bool", 0, 1
     else:
-        bounds = []
+        type_, bounds = "int", []
         for bound in (decl.type.low, decl.type.high):
             c = scope.compile(bound, "int", "a range bound")
-            if c.type == "error":
-                return None
-            if not c.is_const:
+            if c.type != "error" and not c.is_const:
                 reporter.error("E0511", "a range bound must be a constant expression", bound.span)
-                return None
-            bounds.append(int(c.const))  # type: ignore[arg-type]
-        type_, (lo, hi) = "int", bounds
+            bounds.append(int(c.const) if c.is_const else 0)  # type: ignore[arg-type]
+        lo, hi = bounds
         if lo > hi:
             reporter.error(
                 "E0511",
@@ -410,25 +410,22 @@ def _declare_var(decl: ast.VarDecl, module: int, scope: Scope, reporter: Reporte
                 decl.type.span,
                 help="the lower bound must not exceed the upper bound",
             )
-            return None
+            lo = hi = 0
     init = lo
     if decl.init is not None:
         c = scope.compile(decl.init, type_, f"the initial value of `{name}`")
-        if c.type == "error":
-            return None
-        if not c.is_const:
+        if c.type != "error" and not c.is_const:
             reporter.error(
                 "E0511", "an initial value must be a constant expression", decl.init.span
             )
-            return None
-        init = int(c.const)  # type: ignore[arg-type]
-        if not lo <= init <= hi:
+        elif c.is_const and not lo <= int(c.const) <= hi:  # type: ignore[arg-type]
             reporter.error(
                 "E0511",
-                f"the initial value {init} of `{name}` is outside [{lo}..{hi}]",
+                f"the initial value {int(c.const)} of `{name}` is outside [{lo}..{hi}]",  # type: ignore[arg-type]
                 decl.init.span,
             )
-            return None
+        elif c.is_const:
+            init = int(c.const)  # type: ignore[arg-type]
     return _Var(name, type_, lo, hi, init, module, decl)
 
 
