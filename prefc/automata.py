@@ -120,10 +120,10 @@ def _reachable(delta: np.ndarray, initial: int) -> np.ndarray:
     seen[initial] = True
     frontier = np.array([initial], dtype=np.int64)
     while frontier.size:
-        succ = np.unique(delta[frontier].ravel())
-        new = succ[~seen[succ]]
-        seen[new] = True
-        frontier = new
+        hit = np.zeros(delta.shape[0], dtype=bool)
+        hit[delta[frontier].ravel()] = True
+        frontier = np.flatnonzero(hit & ~seen)
+        seen[frontier] = True
     return seen
 
 
@@ -136,7 +136,7 @@ def _moore_blocks(delta: np.ndarray, output: np.ndarray) -> np.ndarray:
     """Coarsest partition refining ``output`` that is stable under every letter (Moore)."""
     block = _dense(output)
     count = int(block.max()) + 1 if block.size else 0
-    if delta.shape[1] == 0:
+    if delta.shape[1] == 0 or count == block.size:
         return block
     while True:
         sig = np.concatenate([block[:, None], block[delta]], axis=1)
@@ -157,25 +157,27 @@ def _dense_rows(rows: np.ndarray) -> np.ndarray:
 
 
 def _bfs_order(delta: np.ndarray, initial: int) -> np.ndarray:
-    """States in canonical BFS order from ``initial`` (letters in alphabet order)."""
+    """States in canonical BFS order from ``initial`` (letters in alphabet order).
+
+    Layer by layer: a new state's rank is its first occurrence in the rows of the current layer
+    read in order, which is exactly the order a FIFO queue would discover it.
+    """
     n = delta.shape[0]
-    pos = np.full(n, -1, dtype=np.int64)
-    order = [initial]
-    pos[initial] = 0
-    head = 0
-    while head < len(order):
-        row = delta[order[head]]
-        head += 1
-        if row.size > 64:
-            vals, first = np.unique(row, return_index=True)
-            cand = vals[np.argsort(first, kind="stable")]
-        else:
-            cand = row
-        for s in cand.tolist():
-            if pos[s] < 0:
-                pos[s] = len(order)
-                order.append(s)
-    return np.asarray(order, dtype=np.int64)
+    seen = np.zeros(n, dtype=bool)
+    seen[initial] = True
+    layers = [np.array([initial], dtype=np.int64)]
+    frontier = layers[0]
+    first = np.empty(n, dtype=np.int64)
+    while frontier.size:
+        flat = delta[frontier].ravel()
+        first.fill(flat.size)
+        np.minimum.at(first, flat, np.arange(flat.size, dtype=np.int64))
+        cand = np.flatnonzero((first < flat.size) & ~seen)
+        new = cand[np.argsort(first[cand], kind="stable")]
+        seen[new] = True
+        layers.append(new)
+        frontier = new
+    return np.concatenate(layers).astype(np.int64)
 
 
 def moore_minimize(
@@ -187,13 +189,13 @@ def moore_minimize(
     each new state one original state it stands for (so outputs are ``output[rep]``); for each
     original state its new state (-1 if unreachable).
     """
-    delta = np.asarray(delta, dtype=np.int64)
+    delta = np.asarray(delta)
     output = np.asarray(output)
     reach = _reachable(delta, initial)
     old_ids = np.flatnonzero(reach)
     remap = np.full(delta.shape[0], -1, dtype=np.int64)
     remap[old_ids] = np.arange(old_ids.size)
-    sub = remap[delta[old_ids]]
+    sub = delta if old_ids.size == delta.shape[0] else remap[delta[old_ids]]
     block = _moore_blocks(sub, output[old_ids])
     n_blocks = int(block.max()) + 1
     rep_of_block = np.unique(block, return_index=True)[1]  # first member of each block
@@ -252,6 +254,9 @@ def product_reach(
     return _product_rows(deltas, initials, n_letters, stop)
 
 
+_DENSE_LIMIT = 1 << 24  # product sizes up to this use a direct code -> id table
+
+
 def _product_codes(deltas, initials, sizes, n_letters, stop):
     k = len(deltas)
     mult = np.ones(k, dtype=np.int64)
@@ -260,39 +265,55 @@ def _product_codes(deltas, initials, sizes, n_letters, stop):
     init = np.asarray(initials, dtype=np.int64).reshape(1, k)
     if stop is not None and stop(init):
         return init, None
-    known_codes = np.array([int((init[0] * mult).sum())], dtype=np.int64)
+    init_code = int((init[0] * mult).sum())
+    known_codes = np.array([init_code], dtype=np.int64)
     known_ids = np.array([0], dtype=np.int64)
+    total = int(mult[0]) * sizes[0] if k else 1
+    dense = None
+    if total <= _DENSE_LIMIT:
+        dense = np.full(total, -1, dtype=np.int32)
+        dense[init_code] = 0
     comps_parts = [init]
     rows_parts: list[np.ndarray] = []
     frontier = init
     n = 1
-    d64 = [np.asarray(d, dtype=np.int64) for d in deltas]
+    code_t = np.int32 if total < 2**31 else np.int64
+    scaled = [(np.asarray(d, np.int64) * mult[i]).astype(code_t) for i, d in enumerate(deltas)]
     while frontier.shape[0]:
-        codes = np.zeros((frontier.shape[0], n_letters), dtype=np.int64)
-        for i in range(k):
-            codes += d64[i][frontier[:, i]] * mult[i]
-        uniq = np.unique(codes)
-        pos = np.searchsorted(known_codes, uniq)
-        pos_c = np.minimum(pos, known_codes.size - 1)
-        is_known = known_codes[pos_c] == uniq
-        new_codes = uniq[~is_known]
-        new_ids = np.arange(n, n + new_codes.size, dtype=np.int64)
-        n += new_codes.size
-        if new_codes.size:
-            all_codes = np.concatenate([known_codes, new_codes])
-            all_ids = np.concatenate([known_ids, new_ids])
-            srt = np.argsort(all_codes, kind="stable")
-            known_codes, known_ids = all_codes[srt], all_ids[srt]
-        ids = known_ids[np.searchsorted(known_codes, codes)]
-        rows_parts.append(ids)
+        codes = scaled[0][frontier[:, 0]] if k else np.zeros((1, n_letters), code_t)
+        for i in range(1, k):
+            codes += scaled[i][frontier[:, i]]
+        if dense is not None:  # direct table: no sorting at all
+            ids = dense[codes]
+            fresh = ids < 0
+            fresh_codes = codes[fresh]
+            mark = np.zeros(dense.size, dtype=bool)
+            mark[fresh_codes] = True
+            new_codes = np.flatnonzero(mark).astype(np.int64)
+            dense[new_codes] = np.arange(n, n + new_codes.size, dtype=np.int32)
+            n += new_codes.size
+            ids[fresh] = dense[fresh_codes]
+        else:
+            uniq = np.unique(codes)
+            pos = np.minimum(np.searchsorted(known_codes, uniq), known_codes.size - 1)
+            new_codes = uniq[known_codes[pos] != uniq]
+            new_ids = np.arange(n, n + new_codes.size, dtype=np.int64)
+            n += new_codes.size
+            if new_codes.size:
+                all_codes = np.concatenate([known_codes, new_codes])
+                all_ids = np.concatenate([known_ids, new_ids])
+                srt = np.argsort(all_codes, kind="stable")
+                known_codes, known_ids = all_codes[srt], all_ids[srt]
+            ids = known_ids[np.searchsorted(known_codes, codes)]
+        rows_parts.append(ids.astype(np.int32, copy=False))
         new_comps = (new_codes[:, None] // mult[None, :]) % np.asarray(sizes, dtype=np.int64)
         if stop is not None and new_comps.shape[0] and stop(new_comps):
             return np.concatenate([*comps_parts, new_comps]), None
         comps_parts.append(new_comps)
         frontier = new_comps
     comps = np.concatenate(comps_parts)
-    delta = np.concatenate(rows_parts) if rows_parts else np.zeros((1, n_letters), np.int64)
-    return comps, delta.astype(np.int32)
+    delta = np.concatenate(rows_parts) if rows_parts else np.zeros((1, n_letters), np.int32)
+    return comps, delta.astype(np.int32, copy=False)
 
 
 def _product_rows(deltas, initials, n_letters, stop):
@@ -344,14 +365,14 @@ def _aligned(a: DFA, b: DFA) -> np.ndarray:
 
 def _nonempty_reached(dfa: DFA) -> np.ndarray:
     """Bool mask of states reached by some non-empty word."""
-    seen = np.zeros(dfa.n_states, dtype=bool)
     if dfa.n_letters == 0:
-        return seen
-    frontier = np.unique(dfa.delta[dfa.initial])
-    seen[frontier] = True
+        return np.zeros(dfa.n_states, dtype=bool)
+    seen = np.zeros(dfa.n_states, dtype=bool)
+    frontier = np.array([dfa.initial])
     while frontier.size:
-        succ = np.unique(dfa.delta[frontier].ravel())
-        frontier = succ[~seen[succ]]
+        hit = np.zeros(dfa.n_states, dtype=bool)
+        hit[dfa.delta[frontier].ravel()] = True
+        frontier = np.flatnonzero(hit & ~seen)
         seen[frontier] = True
     return seen
 
@@ -493,6 +514,71 @@ class _Progression:
         self.step_memo: dict[tuple[int, int], DNF] = {}
         self.clause_memo: dict[tuple[Clause, int], DNF] = {}
         self.letters: list[frozenset[str]] = []
+        self.prop: dict[int, list[bool] | None] = {}  # propositional node -> value per letter
+        self.proj: dict[int, list[int]] = {}  # node -> per letter, its restriction to the atoms
+        self.node_atoms: dict[int, frozenset[str]] = {}
+        self.atom_col: dict[str, int] = {}
+        self.letter_bits = np.zeros((0, 0), dtype=np.int64)
+
+    def atoms_of(self, node: int) -> frozenset[str]:
+        got = self.node_atoms.get(node)
+        if got is None:
+            n = self.nodes[node]
+            if n[0] == _LIT:
+                got = frozenset((n[1],))
+            else:
+                got = frozenset()
+                for child in n[1:]:
+                    got |= self.atoms_of(child)
+            self.node_atoms[node] = got
+        return got
+
+    def _projection(self, node: int) -> list[int]:
+        cols = sorted(self.atom_col[a] for a in self.atoms_of(node) if a in self.atom_col)
+        if len(cols) > 60:  # too many to pack: letters are their own classes
+            proj = list(range(len(self.letters)))
+        else:
+            weights = np.left_shift(1, np.arange(len(cols), dtype=np.int64))
+            proj = (self.letter_bits[:, cols] @ weights).tolist()
+        self.proj[node] = proj
+        return proj
+
+    def set_letters(self, letters: list[frozenset[str]]) -> None:
+        self.letters = letters
+        names = sorted(set().union(*letters)) if letters else []
+        self.atom_col = {a: i for i, a in enumerate(names)}
+        self.letter_bits = np.array([[a in x for a in names] for x in letters],
+                                    dtype=np.int64).reshape(len(letters), len(names))
+        self.proj.clear()
+        self.node_atoms.clear()
+        self.prop.clear()
+        self.step_memo.clear()
+        self.clause_memo.clear()
+
+    def prop_values(self, node: int) -> list[bool] | None:
+        """Truth value per letter of a temporal-free node (vectorised), None if temporal."""
+        if node in self.prop:
+            return self.prop[node]
+        vals = self._prop_array(node)
+        out = None if vals is None else vals.tolist()
+        self.prop[node] = out
+        return out
+
+    def _prop_array(self, node: int) -> np.ndarray | None:
+        n = self.nodes[node]
+        kind = n[0]
+        if kind in (_TT, _FF):
+            return np.full(len(self.letters), kind == _TT)
+        if kind == _LIT:
+            has = np.fromiter((n[1] in x for x in self.letters), bool, len(self.letters))
+            return has if n[2] else ~has
+        if kind in (_AND, _OR):
+            a, b = self.prop_values(n[1]), self.prop_values(n[2])
+            if a is None or b is None:
+                return None
+            a_, b_ = np.asarray(a, bool), np.asarray(b, bool)
+            return a_ & b_ if kind == _AND else a_ | b_
+        return None
 
     # -- construction with light simplification --
     def mk(self, node: tuple) -> int:
@@ -585,7 +671,10 @@ class _Progression:
 
     # -- progression --
     def step(self, node: int, letter: int) -> DNF:
-        key = (node, letter)
+        proj = self.proj.get(node)
+        if proj is None:
+            proj = self._projection(node)
+        key = (node, proj[letter])  # letters that agree on the node's atoms step alike
         got = self.step_memo.get(key)
         if got is None:
             got = self._step(node, letter)
@@ -595,6 +684,10 @@ class _Progression:
     def _step(self, node: int, letter: int) -> DNF:
         n = self.nodes[node]
         kind = n[0]
+        if kind in (_AND, _OR):
+            vals = self.prop_values(node)
+            if vals is not None:
+                return _DNF_TRUE if vals[letter] else _DNF_FALSE
         if kind == _TT:
             return _DNF_TRUE
         if kind == _FF:
@@ -653,17 +746,28 @@ def _project(alphabet: Sequence[Letter], atoms: frozenset[str]) -> tuple[list, n
     return list(keys), col
 
 
+def _depth(f: Formula) -> int:
+    """Nesting depth, iteratively (formulas may nest up to the parser's limit)."""
+    best, stack = 0, [(f, 1)]
+    while stack:
+        g, dep = stack.pop()
+        best = max(best, dep)
+        stack.extend((a, dep + 1) for a in g.args)
+    return best
+
+
 def ltlf_to_dfa(f: Formula, alphabet: Sequence[Letter]) -> DFA:
     """The minimal, complete, canonically numbered DFA of ``f`` on non-empty words."""
     alphabet = tuple(frozenset(x) for x in alphabet)
     prog = _Progression()
     limit = sys.getrecursionlimit()
-    if f.size * 4 + 200 > limit:
-        sys.setrecursionlimit(f.size * 4 + 200)
+    need = 8 * _depth(f) + 500  # the NNF and progression recursions follow the nesting
+    if need > limit:
+        sys.setrecursionlimit(need)
     try:
         root = prog.nnf(f)
         keys, col = _project(alphabet, f.atoms)
-        prog.letters = keys
+        prog.set_letters(keys)
         if root == _TRUE_ID:
             start: tuple[DNF, bool] = (_DNF_TRUE, False)
         elif root == _FALSE_ID:

@@ -308,8 +308,45 @@ def test_product_reach_only_reachable() -> None:
             assert succ == [int(fa.delta[comps[s, 0], letter]), int(fb.delta[comps[s, 1], letter])]
 
 
+@pytest.mark.parametrize("path", ["dense", "sorted", "rows"])
+def test_product_reach_paths_agree(path: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The three product engines (direct table, sorted codes, row dictionary) agree."""
+    import prefc.automata as automata
+
+    alphabet = powerset_alphabet("dot")
+    dfas = [ltlf_to_dfa(f, alphabet) for f in GARDEN.values()]
+    deltas, inits = [x.delta for x in dfas], [x.initial for x in dfas]
+    ref_comps, ref_delta = product_reach(deltas, inits)
+    if path == "sorted":
+        monkeypatch.setattr(automata, "_DENSE_LIMIT", 0)
+        comps, delta = product_reach(deltas, inits)
+    elif path == "rows":
+        comps, delta = automata._product_rows(deltas, inits, len(alphabet), None)
+    else:
+        comps, delta = ref_comps, ref_delta
+    assert delta is not None
+    # same reachable set; same transition structure up to renumbering
+    assert {tuple(r) for r in comps.tolist()} == {tuple(r) for r in ref_comps.tolist()}
+    index = {tuple(r): i for i, r in enumerate(ref_comps.tolist())}
+    perm = np.array([index[tuple(r)] for r in comps.tolist()])
+    assert np.array_equal(perm[delta], ref_delta[perm])
+
+
 def test_accepts_word() -> None:
     dfa = ltlf_to_dfa(GARDEN["p1"], GARDEN_LETTERS)
     assert accepts_word(dfa, [frozenset({"t"}), frozenset(), frozenset({"d"})])
     assert not accepts_word(dfa, [frozenset({"o"}), frozenset({"t"}), frozenset({"d"})])
     assert not accepts_word(dfa, [])
+
+
+def test_deeply_nested_formula() -> None:
+    """1,000 nesting levels (the parser's limit) translate without hitting recursion limits."""
+    f = atom("a")
+    for i in range(1000):
+        f = X(f) if i % 2 else and_(atom("b"), f)
+    alphabet = powerset_alphabet("ab")
+    dfa = ltlf_to_dfa(f, alphabet)
+    assert dfa.n_states == 503  # counts positions up to 500, then accept/reject sinks
+    word = [alphabet.index(frozenset({"a", "b"}))] * 501
+    assert dfa.accepting[dfa.run(word)]
+    assert not dfa.accepting[dfa.run(word[:500])]
