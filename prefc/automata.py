@@ -410,28 +410,24 @@ def complement(d: DFA) -> DFA:
 
 
 def equivalent(a: DFA, b: DFA) -> bool:
-    """Same language on non-empty words (product reachability, early exit)."""
+    """Same language on non-empty words (reachable product only, early exit)."""
     bd = _aligned(a, b)
     if a.n_letters == 0:
         return True
-    starts = np.stack([a.delta[a.initial], bd[b.initial]], axis=1)
-    # explore from the one-letter successors so the empty word is never compared
-    seen: set[tuple[int, int]] = set()
-    stack = []
-    for pa, pb in np.unique(starts, axis=0).tolist():
-        seen.add((pa, pb))
-        stack.append((pa, pb))
-    acc_a, acc_b = a.accepting, b.accepting
-    while stack:
-        pa, pb = stack.pop()
-        if acc_a[pa] != acc_b[pb]:
+    initials = [a.initial, b.initial]
+
+    def differ(rows: np.ndarray) -> bool:
+        return bool((a.accepting[rows[:, 0]] != b.accepting[rows[:, 1]]).any())
+
+    def stop(rows: np.ndarray) -> bool:  # the initial pair stands for the empty word
+        if rows.shape[0] == 1 and rows[0].tolist() == initials:
             return False
-        succ = np.unique(np.stack([a.delta[pa], bd[pb]], axis=1), axis=0)
-        for qa, qb in succ.tolist():
-            if (qa, qb) not in seen:
-                seen.add((qa, qb))
-                stack.append((qa, qb))
-    return True
+        return differ(rows)
+
+    comps, delta = product_reach([a.delta, bd], initials, stop=stop)
+    if delta is None:
+        return False
+    return not ((delta == 0).any() and differ(comps[:1]))
 
 
 def union_covers(dfas: Sequence[DFA]) -> bool:

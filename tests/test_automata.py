@@ -288,6 +288,19 @@ def test_union_covers() -> None:
     assert not union_covers([ltlf_to_dfa(F(atom("a")), ab)])
 
 
+def test_equivalent_ignores_the_empty_word_but_not_reentry() -> None:
+    odd = _odd_length()
+    assert equivalent(odd, complement(complement(odd)))
+    assert not equivalent(odd, complement(odd))
+    # "odd length" with an accepting initial state: differs when the initial is re-entered
+    odd_or_empty = DFA(odd.alphabet, odd.delta, np.array([True, True]), 0)
+    assert not equivalent(odd, odd_or_empty)
+    # ... but not when only the empty word differs
+    nonempty = ltlf_to_dfa(TRUE, odd.alphabet)
+    any_word = DFA(odd.alphabet, nonempty.delta, np.array([True, True]), 0)
+    assert equivalent(nonempty, any_word)
+
+
 def test_union_covers_with_reentered_initial() -> None:
     odd = _odd_length()
     assert union_covers([odd, complement(odd)])
