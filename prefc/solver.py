@@ -482,7 +482,7 @@ def evaluate(product: ProductMDP, plan: Plan, act: np.ndarray):
     canon = np.empty((act.shape[0], first.size), dtype=np.int64)
     dist = np.zeros((product.terminal_states.size, first.size))
     for j, col in enumerate(first):
-        rows = to_rows(product, act[:, col])
+        rows = to_rows(product, act[:, [col]])[:, 0]
         dist[:, j], reached = _absorption(product, rows)
         canon[:, j] = np.where(reached, act[:, col], -1)
     f2, inv2 = _unique_rows(canon.T)
