@@ -747,7 +747,14 @@ class _Explorer:
             if t.type != "error":
                 terminating |= t.full(env)
         active = ~terminating
-        env_cache: dict[int, _Slots] = {}
+        # `[]` steps of every module that does not synchronise on every action (computed
+        # eagerly, so overlapping `[]` commands are reported wherever they are reachable)
+        n_act = len(m.actions) - (1 if m.terminate else 0)
+        env_cache: dict[int, _Slots] = {
+            mi: self.env_slots(mod, env, active, codes)
+            for mi, mod in enumerate(m.modules)
+            if mod.env and len(mod.sync) < n_act
+        }
         st_parts, grp_parts, succ_parts, prob_parts = [], [], [], []
         group_action: list[int] = []
         for ai in range(len(m.actions)):
@@ -780,8 +787,6 @@ class _Explorer:
                 for mi, mod in enumerate(m.modules):
                     if ai in mod.sync or not mod.env:
                         continue
-                    if mi not in env_cache:
-                        env_cache[mi] = self.env_slots(mod, env, active, codes)
                     slot_sets.append(env_cache[mi].take(idx))
                 P = np.ones((1, len(idx)))
                 D = codes[idx][None, :].copy()
@@ -970,12 +975,14 @@ def _assemble(model: _Model, ex: _Explorer, res: dict) -> ExplicitMDP:
     indptr = np.concatenate([[0], np.cumsum(res["row_nnz"])]).astype(np.int64)
     den = math.prod(ex.dens) if ex.exact_ok else 0
     prob, num, den = _exact(res["prob"], den)
-    mat = sp.csr_matrix((prob, succ, indptr), shape=(len(res["row_state"]), n))
-    if num is not None:  # sort columns, keeping the numerators aligned with the data
-        order = np.lexsort((mat.indices, np.repeat(np.arange(mat.shape[0]), np.diff(indptr))))
-        mat = sp.csr_matrix((prob[order], succ[order], indptr), shape=mat.shape)
-        num = num[order]
+    shape = (len(res["row_state"]), n)
+    if num is not None:  # sort columns with the exact numerators (< 2^53) as the data
+        mat = sp.csr_matrix((num.astype(np.float64), succ, indptr), shape=shape)
+        mat.sort_indices()
+        num = mat.data.astype(np.int64)
+        mat.data = num / den
     else:
+        mat = sp.csr_matrix((prob, succ, indptr), shape=shape)
         mat.sort_indices()
     counts = np.bincount(res["row_state"], minlength=n)
     row_starts = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
