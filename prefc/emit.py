@@ -16,12 +16,15 @@ def _dump(document: object) -> str:
 def dumps(document: object, indent: int = 0) -> str:
     """JSON with one item per line, but short lists of scalars kept on one line."""
     pad = "  " * (indent + 1)
+    flat = json.dumps(document, separators=(", ", ": "))
+    if len(flat) <= 100 and isinstance(document, dict) and not any(
+            isinstance(v, dict) for v in document.values()):
+        return flat
     if isinstance(document, dict) and document:
         items = [f"{pad}{json.dumps(str(k))}: {dumps(v, indent + 1)}"
                  for k, v in document.items()]
         return "{\n" + ",\n".join(items) + "\n" + "  " * indent + "}"
     if isinstance(document, list | tuple) and document:
-        flat = json.dumps(list(document), separators=(", ", ": "))
         if len(flat) <= 100 and all(not isinstance(x, dict) for x in document):
             return flat
         items = [pad + dumps(v, indent + 1) for v in document]

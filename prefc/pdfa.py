@@ -23,7 +23,7 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
 
-from prefc.automata import DFA, moore_minimize, product_reach
+from prefc.automata import DFA, _bfs_order, moore_minimize, product_reach
 from prefc.explicit import Letter
 
 GoalSet = frozenset[int]
@@ -329,6 +329,32 @@ def node_only_quotient(pdfa: PDFA) -> PDFA:
     return PDFA(pdfa.atoms, pdfa.alphabet, pdfa.goals, delta, init,
                 tuple(a if a is not None else frozenset() for a in accepts),
                 node_of.astype(np.int32), pdfa.nodes, pdfa.edges, pdfa.semantics)
+
+
+def fold_initial(pdfa: PDFA) -> PDFA:
+    """Let a twin serve as the initial state when the initial one stands for ε alone.
+
+    No non-empty word re-enters such an initial state, and traces are non-empty, so its
+    output never matters; if another state has the same successors, it can be the initial
+    state instead. Every other state keeps its exact ``accepts`` set. (This is why the
+    garden's PDFA has the paper's 6 states rather than 7.)
+    """
+    init = pdfa.initial
+    if pdfa.node_of[init] >= 0 or pdfa.n_states < 2:
+        return pdfa
+    twins = np.flatnonzero((pdfa.delta == pdfa.delta[init]).all(axis=1))
+    twins = twins[twins != init]
+    if not twins.size or (pdfa.delta == init).any():
+        return pdfa
+    keep = np.flatnonzero(np.arange(pdfa.n_states) != init)
+    order = _bfs_order(pdfa.delta, int(twins[0]))
+    order = order[np.isin(order, keep)]
+    rank = np.full(pdfa.n_states, -1, dtype=np.int64)
+    rank[order] = np.arange(order.size)
+    delta = rank[pdfa.delta[order]].astype(np.int32)
+    return PDFA(pdfa.atoms, pdfa.alphabet, pdfa.goals, delta, 0,
+                tuple(pdfa.accepts[q] for q in order), pdfa.node_of[order].astype(np.int32),
+                pdfa.nodes, pdfa.edges, pdfa.semantics)
 
 
 def pdfa_to_json(pdfa: PDFA) -> dict:

@@ -94,9 +94,10 @@ def compile_source(source: SourceFile, options: Options | None = None, *,
                         completion_span=completion_span)
     diagnostics.extend(order.diagnostics)
     with timer.stage("pdfa"):
-        from prefc.pdfa import build_pdfa
+        from prefc.pdfa import build_pdfa, fold_initial
 
-        pdfa = build_pdfa(order.dfas, order.geq, order.goals, spec.atoms, semantics)
+        pdfa = fold_initial(build_pdfa(order.dfas, order.geq, order.goals, spec.atoms,
+                                       semantics))
     return Compiled(Path(source.path).stem, source.path, spec, order, pdfa, mdp, diagnostics,
                     timer.times)
 
