@@ -194,7 +194,7 @@ def _register_optional_commands() -> None:
     """Commands whose modules may be absent in a partial build stay out of the way."""
     import importlib
 
-    for module in ("prefc.cli_solve",):
+    for module in ("prefc.cli_solve", "prefc.cli_compare"):
         try:
             importlib.import_module(module)
         except ModuleNotFoundError as exc:
