@@ -361,7 +361,12 @@ def _compile_model(
     actions: list[str] = []
     for mod in modules_ast:
         for cmd in mod.commands:
-            if cmd.action is not None and cmd.action.name not in actions:
+            if cmd.action is not None and cmd.action.name == END_ACTION:
+                reporter.error(
+                    "E0511", "the action name `end` is reserved", cmd.action.span,
+                    help="`end` is the implicit action of states where `terminate when` holds",
+                )
+            elif cmd.action is not None and cmd.action.name not in actions:
                 actions.append(cmd.action.name)
     implicit_step = not actions
     if implicit_step:
@@ -371,7 +376,7 @@ def _compile_model(
             cc = _compile_command(cmd, mi, scope, variables, var_index, modules, reporter)
             if cmd.action is None:
                 modules[mi].env.append(cc)
-            else:
+            elif cmd.action.name != END_ACTION:
                 cc.action = actions.index(cmd.action.name)
                 modules[mi].sync.setdefault(cc.action, []).append(cc)
     terminate = [
@@ -587,7 +592,7 @@ class _Explorer:
                 cmds = mod.sync.get(ai, mod.env)
                 k *= max([len(c.branches) for c in cmds] + [1]) * max(1, len(mod.sync.get(ai, [])))
             fan += k
-        self.chunk = max(256, ENTRIES_PER_CHUNK // max(fan, 1))
+        self.chunk = max(64, ENTRIES_PER_CHUNK // max(fan, 1))
 
     # -- codes <-> valuations
     def decode(self, codes: np.ndarray) -> np.ndarray:

@@ -152,6 +152,14 @@ mdp {
   module n { x : bool; }
 }
 """, {}),
+    ('E0511', 'reserved_action', 4, 6, """\
+mdp {
+  module m {
+    x : [0..3] init 0;
+    [end] true -> end;
+  }
+}
+""", {}),
     ('E0512', 'twice', 4, 27, """\
 mdp {
   module m {

@@ -120,3 +120,20 @@ def test_scaled_battery_is_terminating(battery: int) -> None:
     m = garden(BATTERY=battery)
     assert m.n_states < garden().n_states
     assert int(m.valuations[: m.terminal, 2].max()) == battery
+
+
+def test_sorted_index_and_small_chunks_give_the_same_mdp(monkeypatch) -> None:
+    """Large valuation spaces (sorted code index) and many chunks per BFS level: same MDP."""
+    import prefc.mdp as mdp_module
+
+    items = parse(SourceFile.from_path(EXAMPLES / "garden.pref")).items
+    ref = build_mdp(items, {"BATTERY": "4", "slip": "true"})
+    monkeypatch.setattr(mdp_module, "DENSE_INDEX_LIMIT", 0)
+    monkeypatch.setattr(mdp_module, "ENTRIES_PER_CHUNK", 1)  # 64 states per chunk
+    got = build_mdp(items, {"BATTERY": "4", "slip": "true"})
+    assert ref.n_states > 1000
+    assert (got.valuations == ref.valuations).all()
+    assert (got.transitions != ref.transitions).nnz == 0
+    assert (got.row_starts == ref.row_starts).all()
+    assert (got.choice_actions == ref.choice_actions).all()
+    assert (got.probability_numerators == ref.probability_numerators).all()
