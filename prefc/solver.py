@@ -30,7 +30,8 @@ from prefc.objectives import membership
 from prefc.product import ProductMDP
 
 TOL = 1e-12  # relative to the weight sum: ties and residuals
-CHUNK = 256  # weight columns per backward pass
+CHUNK = 64  # weight columns per backward pass (small keeps V in cache)
+EVAL_CHUNK = 256  # columns per forward evaluation
 
 
 @dataclass
@@ -97,6 +98,7 @@ class Plan:
     levels: list[_Level]  # solve order: nearest to the terminals first
     acyclic: bool
     n_components: int
+    forward: list[sp.csr_matrix] | None = None  # see _forward_matrices
 
 
 def state_graph(product: ProductMDP) -> sp.csr_matrix:
@@ -412,23 +414,48 @@ def _unique_cols_fast(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 _HASH_RNG = np.random.default_rng(20240611)
 
 
+def _forward_matrices(product: ProductMDP, plan: Plan) -> list[sp.csr_matrix]:
+    """Per level (in forward order) its rows with successor columns renumbered level-major
+    and shifted to start at the next level, so mass only ever flows into the remaining
+    states (later levels, then the terminals in ``terminal_states`` order)."""
+    if plan.forward is None:
+        order = np.concatenate([lv.states for lv in reversed(plan.levels)]
+                               + [product.terminal_states])
+        pos = np.empty(product.n_states, dtype=np.int64)
+        pos[order] = np.arange(order.size)
+        mats, off = [], 0
+        for lv in reversed(plan.levels):
+            off += lv.states.size
+            T = lv.T
+            mats.append(sp.csr_matrix((T.data, pos[T.indices] - off, T.indptr),
+                                      shape=(T.shape[0], product.n_states - off)))
+        plan.forward = mats
+    return plan.forward
+
+
 def _forward_split(product: ProductMDP, plan: Plan, act: np.ndarray):
     """Forward (occupancy) evaluation of the acyclic product for every column of ``act``.
 
     Columns whose policies agree on every state reached so far share one mass vector; a group
     splits only where its members act differently at a reached state, so the work grows
     with the number of distinct *canonical* policies (actions at reached states only).
-    Returns (canonical local actions (n × g), terminal distribution (n_terminal × g),
-    group of each column (m,)).
+    Only the mass of states not yet processed is kept. Returns (canonical local actions
+    (n × g), terminal distribution (n_terminal × g), group of each column (m,)).
     """
     n, m = act.shape
+    mats = _forward_matrices(product, plan)
     group_of = np.zeros(m, dtype=np.int64)
+    levels = list(reversed(plan.levels))
+    order0 = np.concatenate([lv.states for lv in levels] + [product.terminal_states])
     d = np.zeros((n, 1))
-    d[product.initial, 0] = 1.0
-    for level in reversed(plan.levels):
+    d[int(np.flatnonzero(order0 == product.initial)[0]), 0] = 1.0
+    history = []
+    for level, F in zip(levels, mats, strict=True):
         st = level.states
-        dl = d[st]
+        n_l = st.size
+        dl = d[:n_l]
         if not dl.any():
+            d = d[n_l:]
             continue
         live = np.flatnonzero(dl.any(axis=1))  # states some group reaches
         la = np.where((dl[live] > 0)[:, group_of], act[st[live]], -1)
@@ -438,19 +465,23 @@ def _forward_split(product: ProductMDP, plan: Plan, act: np.ndarray):
             d = d[:, parent]
         group_of = inv
         A = la[:, first]  # (n_live, g): local action of each group at each live state
-        dl = d[st[live]]
+        history.append((st[live], A, parent))
+        dl = d[live]
         base = level.base[live]
-        T_live = level.T[(base[:, None] + np.arange(level.cmax)).ravel()[
+        T_live = F[(base[:, None] + np.arange(level.cmax)).ravel()[
             (np.arange(level.cmax)[None, :] < level.count[live][:, None]).ravel()]]
-        # row position of each (state, group) pick inside T_live
         offs = np.concatenate(([0], np.cumsum(level.count[live])[:-1]))
         M = np.zeros((T_live.shape[0], first.size))
         i, j = np.nonzero(A >= 0)
         M[offs[i] + A[i, j], j] = dl[i, j]
-        d += T_live.T @ M
-    _, rep = np.unique(group_of, return_index=True)
-    canon = np.where(d > 0, act[:, rep], -1)
-    return canon, d[product.terminal_states], group_of
+        d = d[n_l:] + T_live.T @ M
+    g = d.shape[1]
+    canon = np.full((n, g), -1, dtype=act.dtype)
+    anc = np.arange(g)
+    for states, A, parent in reversed(history):
+        canon[states] = A[:, anc]
+        anc = parent[anc]
+    return canon, d, group_of
 
 
 def _absorption(product: ProductMDP, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -489,10 +520,12 @@ def evaluate(product: ProductMDP, plan: Plan, act: np.ndarray):
     return canon[:, f2], dist[:, f2], inv2[inv]
 
 
-def pareto_filter(values: np.ndarray, atol: float = 1e-9) -> np.ndarray:
-    """Mask of value vectors not dominated by another one (beyond ``atol``)."""
-    ge = (values[None, :, :] >= values[:, None, :] - atol).all(axis=2)  # [i, j]: j ≥ i
-    gt = (values[None, :, :] > values[:, None, :] + atol).any(axis=2)
+def pareto_filter(values: np.ndarray, eq_tol: float = 1e-12,
+                  gain_tol: float = 1e-9) -> np.ndarray:
+    """Mask of value vectors not dominated by another one: j dominates i when it loses no
+    more than ``eq_tol`` on every objective and gains more than ``gain_tol`` on one."""
+    ge = (values[None, :, :] >= values[:, None, :] - eq_tol).all(axis=2)  # [i, j]: j ≥ i
+    gt = (values[None, :, :] > values[:, None, :] + gain_tol).any(axis=2)
     return ~((ge & gt).any(axis=1))
 
 
@@ -563,8 +596,8 @@ def solve(product: ProductMDP, objectives: list[frozenset[int]], weights: np.nda
     pol_list: list[np.ndarray] = []
     dist_list: list[np.ndarray] = []
     policy_index = np.zeros(m, dtype=np.int64)
-    for start in range(0, m, 4 * chunk):
-        canon, dist, group_of = evaluate(product, plan, act_all[:, start:start + 4 * chunk])
+    for start in range(0, m, EVAL_CHUNK):
+        canon, dist, group_of = evaluate(product, plan, act_all[:, start:start + EVAL_CHUNK])
         rows = to_rows(product, canon).astype(np.int32)
         gid = np.empty(canon.shape[1], dtype=np.int64)
         for g in range(canon.shape[1]):
@@ -574,7 +607,7 @@ def solve(product: ProductMDP, objectives: list[frozenset[int]], weights: np.nda
                 pol_list.append(rows[:, g])
                 dist_list.append(dist[:, g])
             gid[g] = known[key]
-        policy_index[start:start + 4 * chunk] = gid[group_of]
+        policy_index[start:start + EVAL_CHUNK] = gid[group_of]
     t_solve, t_eval = tb - ta, time.perf_counter() - tb
     pol_first, term_dist_u = pol_list, dist_list
     policies = (np.stack(pol_first) if pol_first
