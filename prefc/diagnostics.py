@@ -107,6 +107,8 @@ CATALOGUE: dict[str, tuple[str, str]] = {
     "E0602": ("infeasible query", "No policy meets the constraints."),
     "E0603": ("bad policy file", "The policy file does not fit this spec."),
     "E0604": ("bad query", "Constraints read `Zi >= 0.8` with objective names or indices."),
+    "E0605": ("letter missing from the PDFA", "The MDP produces a letter the PDFA's alphabet "
+              "lacks; compile the PDFA over the MDP's letters (the default) or the powerset."),
     "E0701": ("backend unavailable", "The optional backend is not installed."),
     "E0702": ("backend refused", "The backend does not support this request."),
     "E0703": ("backend failed", "The backend reported an error."),

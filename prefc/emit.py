@@ -67,9 +67,7 @@ def emit(compiled: Compiled, what: str, *, order: str = "weak",
             doc["mdp"] = mdp_stats(compiled.mdp)
         return _dump(doc)
     if what == "objectives":
-        from prefc.objectives import objectives_document
-
-        return _dump(objectives_document(compiled.pdfa, order))
+        return _dump(objectives_document(compiled, order))
     if what == "prism":
         from prefc.backends.prism import write_prism
 
@@ -82,6 +80,24 @@ def emit(compiled: Compiled, what: str, *, order: str = "weak",
         product = build_product(_need_mdp(compiled, what), compiled.pdfa)
         return product_to_drn(product, compiled.pdfa, order)
     raise ValueError(what)
+
+
+def objectives_document(compiled: Compiled, order: str) -> dict[str, object]:
+    """The MOMDP objectives of an order, by node ids and goal names (`Zi` in PRISM/DRN)."""
+    from prefc.objectives import node_names, objective_sets
+    from prefc.report import objective_mp
+
+    if order not in ("weak", "strong", "weak*"):
+        raise PrefcError([Diagnostic.error("E0604", f"unknown order `{order}`",
+                                           help="use weak, strong or weak*")])
+    names = node_names(compiled.pdfa)
+    sets = objective_sets(compiled.pdfa.n_nodes, compiled.pdfa.edges, order)
+    return {"format": "prefc.objectives/1", "order": order,
+            "nodes": [{"id": j, "name": n} for j, n in enumerate(names)],
+            "objectives": [{"name": f"Z{i + 1}", "nodes": sorted(int(n) for n in o),
+                            "names": [names[n] for n in sorted(o)],
+                            "mp": objective_mp(o, compiled.pdfa)}
+                           for i, o in enumerate(sets)]}
 
 
 def stats(compiled: Compiled, order: str = "weak") -> dict[str, object]:
