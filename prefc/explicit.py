@@ -16,8 +16,32 @@ from prefc.source import Span
 Letter = frozenset[str]
 
 
+class ChoiceRows:
+    """Views shared by every model stored as choice rows grouped by state (MDP, product)."""
+
+    transitions: sp.csr_matrix
+    row_starts: np.ndarray
+
+    @property
+    def n_states(self) -> int:
+        return int(self.row_starts.shape[0] - 1)
+
+    @property
+    def n_choices(self) -> int:
+        return int(self.transitions.shape[0])
+
+    @property
+    def n_transitions(self) -> int:
+        """(s, a, s') triples with positive probability (successors of a choice merged)."""
+        return int(self.transitions.nnz)
+
+    def choice_state(self) -> np.ndarray:
+        """The state of every choice row (int64, length n_choices)."""
+        return np.repeat(np.arange(self.n_states, dtype=np.int64), np.diff(self.row_starts))
+
+
 @dataclass
-class ExplicitMDP:
+class ExplicitMDP(ChoiceRows):
     transitions: sp.csr_matrix  # (n_choices, n_states) probabilities; row r is one choice
     row_starts: np.ndarray  # int64 (n_states + 1,): choices of s are rows row_starts[s]:[s+1]
     choice_actions: np.ndarray  # int32 (n_choices,): index into action_names
@@ -40,24 +64,6 @@ class ExplicitMDP:
     state_names: tuple[str, ...] = ()
     probability_numerators: np.ndarray | None = None  # int64, parallel to transitions.data
     probability_denominator: int = 0
-
-    @property
-    def n_states(self) -> int:
-        return int(self.row_starts.shape[0] - 1)
-
-    @property
-    def n_choices(self) -> int:
-        return int(self.transitions.shape[0])
-
-    @property
-    def n_transitions(self) -> int:
-        """(s, a, s') triples with positive probability (successors of a choice merged)."""
-        return int(self.transitions.nnz)
-
-    def choice_state(self) -> np.ndarray:
-        """The state of every choice row (int64, length n_choices)."""
-        counts = np.diff(self.row_starts)
-        return np.repeat(np.arange(self.n_states, dtype=np.int64), counts)
 
     def describe_state(self, s: int) -> str:
         """A state valuation in source terms, e.g. ``(x=1, y=0)``; ``s⊥`` for the terminal."""

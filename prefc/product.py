@@ -15,12 +15,12 @@ import numpy as np
 import scipy.sparse as sp
 
 from prefc.diagnostics import Diagnostic, PrefcError
-from prefc.explicit import ExplicitMDP, Letter
+from prefc.explicit import ChoiceRows, ExplicitMDP, Letter
 from prefc.pdfa import PDFA
 
 
 @dataclass
-class ProductMDP:
+class ProductMDP(ChoiceRows):
     transitions: sp.csr_matrix  # (n_choices, n_states); rows grouped by state
     row_starts: np.ndarray  # int64 (n_states + 1,)
     choice_actions: np.ndarray  # int32 (n_choices,): index into action_names
@@ -34,22 +34,6 @@ class ProductMDP:
     n_nodes: int
     node_edges: tuple[tuple[int, int], ...]  # (worse, better), full relation
     n_pdfa_states: int = 0
-
-    @property
-    def n_states(self) -> int:
-        return int(self.row_starts.shape[0] - 1)
-
-    @property
-    def n_choices(self) -> int:
-        return int(self.transitions.shape[0])
-
-    @property
-    def n_transitions(self) -> int:
-        return int(self.transitions.nnz)
-
-    def choice_state(self) -> np.ndarray:
-        """The product state of every choice row."""
-        return np.repeat(np.arange(self.n_states, dtype=np.int64), np.diff(self.row_starts))
 
     def is_terminal(self) -> np.ndarray:
         mask = np.zeros(self.n_states, dtype=bool)
