@@ -110,6 +110,8 @@ def solve_cmd(spec: SpecPath, order: OrderOpt = "weak",
               show: Annotated[int, typer.Option(help="table rows to show at most")] = 20,
               max_objectives: Annotated[int, typer.Option(
                   help="bound on the number of objectives (strong order)")] = 64,
+              backend: Annotated[str, typer.Option(
+                  "--backend", help="builtin | storm (Storm through stormpy)")] = "builtin",
               define: Defines = None, semantics: Semantics = None,
               completion: Completion = None, alphabet: AlphabetOpt = None,
               ltlf_backend: Backend = "native", max_states: MaxStates = 10_000_000,
@@ -140,7 +142,12 @@ def solve_cmd(spec: SpecPath, order: OrderOpt = "weak",
                 "single node, so every policy is equally preferred")])
         w = parse_weights(weight, weights, seed, len(objectives))
         with stage(console, f"solving {w.shape[0]} weighted sum(s)", timings, "solve"):
-            result = solve(product, objectives, w)
+            if backend == "builtin":
+                result = solve(product, objectives, w)
+            else:
+                from prefc.backends.registry import solve_with
+
+                result = solve_with(backend, product, objectives, w, order)
     except PrefcError as exc:
         raise _fail(out, exc.diagnostics) from None
     stats = {"mdp_states": mdp.n_states, "mdp_transitions": mdp.n_transitions,

@@ -262,8 +262,8 @@ class StormBackend(Backend):
         return ParetoResult(res.under, precision, res.over)
 
 
-def policy_values(product, objectives: list[frozenset[int]], rows: np.ndarray) -> np.ndarray:
-    """P(reach Zi) of the deterministic policy choosing product row ``rows[x]`` in state x.
+def policy_outcomes(product, rows: np.ndarray) -> np.ndarray:
+    """P(ending in node j) of the deterministic policy choosing product row ``rows[x]``.
 
     Occupation measure y of the transient states solves (I - Q)ᵀ y = e_init; the terminal
     distribution is Rᵀ y (one sparse LU solve, independent of prefc's solver).
@@ -271,7 +271,6 @@ def policy_values(product, objectives: list[frozenset[int]], rows: np.ndarray) -
     import scipy.sparse as sp
     import scipy.sparse.linalg as spla
 
-    from prefc.objectives import membership
 
     term = product.is_terminal()
     live = np.flatnonzero(~term)
@@ -285,7 +284,43 @@ def policy_values(product, objectives: list[frozenset[int]], rows: np.ndarray) -
     dist = R.T @ y
     node = np.zeros(product.n_nodes)
     np.add.at(node, product.terminal_node, dist)
-    return node @ membership(objectives, product.n_nodes)
+    return node
+
+
+def policy_values(product, objectives: list[frozenset[int]], rows: np.ndarray) -> np.ndarray:
+    """P(reach Zi) of the deterministic policy choosing product row ``rows[x]`` in state x."""
+    from prefc.objectives import membership
+
+    return policy_outcomes(product, rows) @ membership(objectives, product.n_nodes)
+
+
+def solve_with(backend: str, product, objectives: list[frozenset[int]], weights: np.ndarray,
+               order: str = "weak"):
+    """A :class:`prefc.solver.SolveResult` from the named backend (``prefc solve --backend``).
+
+    For storm: Storm's optimal scheduler per weight vector, evaluated exactly on the product;
+    its certificate is the weight vector itself (certified when strictly positive).
+    """
+    from prefc.solver import SolveResult, check_weights, pareto_filter, solve
+
+    b = get_backend(backend)
+    b.ensure(Request(order, len(objectives), "weighted", scheduler=True))
+    if backend == "builtin":
+        return solve(product, objectives, weights)
+    W = check_weights(weights, len(objectives))
+    res = b.weighted(product, objectives, W, scheduler=True)
+    assert res.policies is not None and res.values is not None
+    policies, index = np.unique(res.policies, axis=0, return_inverse=True)
+    outcomes_u = np.stack([policy_outcomes(product, r) for r in policies])
+    values_u = np.stack([policy_values(product, objectives, r) for r in policies])
+    certified = W.min(axis=1) > 0
+    opt_err = float(np.max(np.abs((W * res.values).sum(axis=1) - res.optimum), initial=0.0))
+    nondominated = bool(pareto_filter(values_u).all() and certified.all() and opt_err < 1e-6)
+    stats = {"backend": backend, "states": product.n_states, "weights": W.shape[0],
+             "policies": int(policies.shape[0]), "max_optimum_error": opt_err}
+    index = index.reshape(-1)
+    return SolveResult(W, index, policies.astype(np.int32), values_u[index], outcomes_u[index],
+                       res.optimum, W.copy(), certified, nondominated, list(objectives), stats)
 
 
 def product_drn(product, objectives: list[frozenset[int]]) -> str:

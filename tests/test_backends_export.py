@@ -1,0 +1,144 @@
+"""DRN and PRISM export text, and the backend registry (no Storm needed)."""
+
+from __future__ import annotations
+
+from fractions import Fraction
+
+import numpy as np
+import pytest
+
+from prefc.backends.drn import product_to_drn, product_to_drn_objectives
+from prefc.backends.prism import Names, prism_model
+from prefc.backends.registry import BACKENDS, Request, get_backend, linear_support
+from prefc.diagnostics import PrefcError
+from prefc.objectives import objective_sets
+from prefc.pipeline import compile_file
+from prefc.product import build_product
+from tests.conftest import EXAMPLES
+from tests.random_models import random_mdp, random_pdfa
+
+HEADER = ["@type: MDP", "@parameters", "", "@reward_models", "", "@nr_states"]
+
+
+def _body(text: str) -> list[str]:
+    lines = text.split("\n")
+    i = lines.index("@type: MDP")
+    assert all(ln.startswith("//") for ln in lines[:i])
+    assert lines[i:i + 6] == HEADER
+    assert lines[i + 7] == "@nr_choices" and lines[i + 9] == "@model"
+    return lines
+
+
+@pytest.mark.parametrize("cyclic", [False, True])
+def test_drn_hand_made_product(cyclic: bool) -> None:
+    mdp = random_mdp(3, n=6, cyclic=cyclic)
+    pdfa = random_pdfa(4)
+    product = build_product(mdp, pdfa)
+    objectives = objective_sets(product.n_nodes, product.node_edges, "weak")
+    text = product_to_drn_objectives(product, objectives)
+    lines = _body(text)
+    n_states = int(lines[lines.index("@nr_states") + 1])
+    n_choices = int(lines[lines.index("@nr_choices") + 1])
+    assert n_states == product.n_states
+    assert n_choices == sum(ln.startswith("\taction ") for ln in lines)
+    assert n_choices == product.n_choices + product.terminal_states.size
+    entries = [ln for ln in lines if ln.startswith("\t\t")]
+    assert all(" : " in ln and ln.count(":") == 1 for ln in entries)
+    # no rounding: every float reads back to the product's double
+    values = [float(ln.split(" : ")[1]) for ln in entries]
+    expected = []
+    for x in range(product.n_states):
+        if product.is_terminal()[x]:
+            expected.append(1.0)
+            continue
+        lo, hi = product.row_starts[x], product.row_starts[x + 1]
+        expected += product.transitions[lo:hi].tocsr().data.tolist()
+    assert values == expected
+    states = [ln for ln in lines if ln.startswith("state ")]
+    assert states[product.initial].split()[2:3] == ["init"]
+    for x in product.terminal_states.tolist():
+        assert "done" in states[x].split()
+
+
+def test_drn_garden_exact_fractions() -> None:
+    c = compile_file(EXAMPLES / "garden.pref")
+    product = build_product(c.mdp, c.pdfa)
+    text = product_to_drn(product, c.pdfa, "weak", mdp=c.mdp, name="garden")
+    lines = _body(text)
+    assert int(lines[lines.index("@nr_states") + 1]) == 36_649
+    probs = {ln.split(" : ")[1] for ln in lines if ln.startswith("\t\t")}
+    assert "2/15" in probs  # 1/3 · 2/5 kept exact, not 0.1333333333
+    den = c.mdp.probability_denominator
+    assert den > 0
+    exact = {Fraction(int(n), den) for n in np.unique(c.mdp.probability_numerators)} | {1}
+    assert {Fraction(p) for p in probs} <= exact
+    assert "//   Z1 = {p1}" in lines
+
+
+def test_prism_names_mangled() -> None:
+    names = Names()
+    assert [names(n) for n in ("E", "x", "init", "E_", "F")] == ["E_", "x", "init_", "E__",
+                                                                 "F_"]
+    assert names.fresh("x") == "x_"
+    assert "E_ = E" in names.comment()[0]
+
+
+@pytest.mark.parametrize("spec", ["garden.pref", "delivery.pref", "explicit.pref"])
+def test_prism_text(spec: str) -> None:
+    c = compile_file(EXAMPLES / spec)
+    nm, props = prism_model(c, "weak")
+    k = len(objective_sets(c.pdfa.n_nodes, c.pdfa.edges, "weak"))
+    assert nm.splitlines()[1] == "mdp" or "mdp" in nm.splitlines()[:6]
+    assert props.count("Pmax=?") == 2 * k and props.startswith('Pmax=? [F "Z1"];')
+    for i in range(k):
+        assert f'label "Z{i + 1}" =' in nm
+    if spec == "garden.pref":
+        assert "[E_]" in nm and "[E]" not in nm  # E is reserved in PRISM
+        assert "renamed" in nm
+        assert "module bird" in nm and "module pdfa" in nm
+    if spec == "explicit.pref":
+        assert "explicit-form MDP" in nm
+
+
+def test_registry_refusals() -> None:
+    assert set(BACKENDS) == {"builtin", "storm"}
+    with pytest.raises(PrefcError) as err:
+        get_backend("nope")
+    assert err.value.diagnostics[0].code == "E0702"
+    with pytest.raises(PrefcError) as err:
+        get_backend("builtin").ensure(Request("weak", 3, "constrained"))
+    d = err.value.diagnostics[0]
+    assert d.code == "E0702" and "constrained" in d.message
+    with pytest.raises(PrefcError) as err:
+        get_backend("builtin").ensure(Request("weaker", 3))
+    assert "order" in err.value.diagnostics[0].message
+
+
+def test_storm_missing_is_e0701(monkeypatch: pytest.MonkeyPatch) -> None:
+    import builtins
+
+    real = builtins.__import__
+
+    def fake(name, *args, **kw):
+        if name == "stormpy" or name.startswith("stormpy."):
+            raise ImportError("No module named 'stormpy'")
+        return real(name, *args, **kw)
+
+    monkeypatch.setattr(builtins, "__import__", fake)
+    with pytest.raises(PrefcError) as err:
+        get_backend("storm").ensure(Request("weak", 3))
+    d = err.value.diagnostics[0]
+    assert d.code == "E0701" and 'pip install "prefc[storm]"' in (d.help or "")
+
+
+def test_linear_support_finds_every_vertex() -> None:
+    # achievable set: the convex hull of these points (one is dominated, one interior)
+    pts = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [0.5, 0.5, 0.3],
+                    [0.2, 0.2, 0.2], [0.6, 0.1, 0.5]])
+
+    def values(W: np.ndarray) -> np.ndarray:
+        return pts[np.argmax(W @ pts.T, axis=1)]
+
+    found = linear_support(values, 3, 1e-9)
+    want = {tuple(p) for p in pts[[0, 1, 2, 3, 5]]}
+    assert {tuple(p) for p in found} == want
