@@ -230,12 +230,12 @@ class StormBackend(Backend):
     def _model(self, product, objectives):
         from prefc.backends import storm
 
-        key = (id(product), tuple(sorted(tuple(sorted(o)) for o in objectives)))
-        cache = getattr(self, "_cache", None)
-        if cache is not None and cache[0] == key:
-            return cache[1]
+        key = tuple(tuple(sorted(o)) for o in objectives)
+        cache = getattr(self, "_cache", None)  # (product, key, model): the last one built
+        if cache is not None and cache[0] is product and cache[1] == key:
+            return cache[2]
         sm = storm.load_drn(product_drn(product, objectives), len(objectives))
-        self._cache = (key, sm)
+        self._cache = (product, key, sm)
         return sm
 
     def weighted(self, product, objectives, weights, *, scheduler=True) -> WeightedResult:
