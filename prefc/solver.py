@@ -31,7 +31,7 @@ from prefc.product import ProductMDP
 
 TOL = 1e-12  # relative to the weight sum: ties and residuals
 CHUNK = 64  # weight columns per backward pass (small keeps V in cache)
-EVAL_CHUNK = 256  # columns per forward evaluation
+EVAL_CHUNK = 256  # columns per forward evaluation (dense mass: n_states × EVAL_CHUNK)
 
 
 @dataclass
@@ -93,12 +93,15 @@ class _Level:
         return self._TT
 
 
+_Forward = tuple[sp.csr_matrix, list[tuple[int, int, int, slice | np.ndarray]]]
+
+
 @dataclass
 class Plan:
     levels: list[_Level]  # solve order: nearest to the terminals first
     acyclic: bool
     n_components: int
-    forward: list[sp.csr_matrix] | None = None  # see _forward_matrices
+    forward: list[_Forward] | None = None  # see _forward_matrices
 
 
 def state_graph(product: ProductMDP) -> sp.csr_matrix:
@@ -358,7 +361,7 @@ def bellman(product: ProductMDP, plan: Plan, term_values: np.ndarray,
     if secondary is not None:
         Vs = np.zeros((n, m))
         Vs[product.terminal_states] = secondary
-    act = np.full((n, m), -1, dtype=np.int16 if _max_c(plan) < 2**15 else np.int64)
+    act = np.full((n, m), -1, dtype=_act_dtype(plan))
     eps = np.full(m, np.inf)
     for level in plan.levels:
         if not level.cyclic:
@@ -372,6 +375,12 @@ def bellman(product: ProductMDP, plan: Plan, term_values: np.ndarray,
 
 def _max_c(plan: Plan) -> int:
     return max((g.c for lv in plan.levels for g in lv.groups), default=1)
+
+
+def _act_dtype(plan: Plan) -> type[np.signedinteger]:
+    """The smallest signed integer type holding every local action and -1."""
+    c = _max_c(plan)
+    return np.int8 if c <= 2**7 else np.int16 if c <= 2**15 else np.int64
 
 
 # ---- policy evaluation ---------------------------------------------------------------------
@@ -393,95 +402,142 @@ def _unique_rows(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return first, inv.reshape(-1)
 
 
-def _unique_cols_fast(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(first index, inverse) of identical columns of a small-integer array.
+def _unique_cols(a: np.ndarray, block: int = 4096) -> tuple[np.ndarray, np.ndarray]:
+    """(first index, inverse) of the identical columns of a 2-D integer array; exact.
 
-    Two random linear hashes computed in float64 (exact: the sums stay below 2**53), then an
-    exact comparison with each column's representative; a collision falls back to sorting.
+    Only the rows on which some columns differ are compared (found block by block).
     """
-    if a.shape[0] == 0:
-        return np.zeros(min(1, a.shape[1]), np.int64), np.zeros(a.shape[1], np.int64)
-    r = _HASH_RNG.integers(1, 2**20, size=(2, a.shape[0])).astype(np.float64)
-    h = r @ a.astype(np.float64)
-    _, first, inv = np.unique(h.T.copy().view(np.dtype((np.void, 16))).ravel(),
-                              return_index=True, return_inverse=True)
-    inv = inv.reshape(-1)
-    if np.array_equal(a[:, first[inv]], a):
-        return first, inv
-    return _unique_rows(a.T)  # a hash collision: fall back to the exact sort
+    n, m = a.shape
+    if m == 0:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    vary = np.concatenate([lo + np.flatnonzero((a[lo:lo + block] != a[lo:lo + block, :1])
+                                               .any(axis=1)) for lo in range(0, n, block)]
+                          + [np.zeros(0, np.int64)])
+    return _unique_rows(a[vary].T)
 
 
-_HASH_RNG = np.random.default_rng(20240611)
+def _unique_rows_varying(a: np.ndarray, block: int = 256) -> tuple[np.ndarray, np.ndarray]:
+    """Like ``_unique_rows`` (exact), comparing only the columns on which some rows differ."""
+    u, n = a.shape
+    if u == 0:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    vary = np.zeros(n, dtype=bool)
+    for lo in range(0, u, block):
+        vary |= (a[lo:lo + block] != a[:1]).any(axis=0)
+    return _unique_rows(a[:, vary])
 
 
-def _forward_matrices(product: ProductMDP, plan: Plan) -> list[sp.csr_matrix]:
-    """Per level (in forward order) its rows with successor columns renumbered level-major
-    and shifted to start at the next level, so mass only ever flows into the remaining
-    states (later levels, then the terminals in ``terminal_states`` order)."""
+def _forward_matrices(product: ProductMDP, plan: Plan) -> list[_Forward]:
+    """Per level (in forward order) its rows restricted to their successors, and where the
+    successors lie: (F, targets) with F[:, k0:k1] the probabilities into ``dest`` (a slice
+    or index array) of block ``t`` for each (t, k0, k1, dest) in ``targets``; blocks are the
+    levels in forward order, then the terminals (in ``terminal_states`` order)."""
     if plan.forward is None:
-        order = np.concatenate([lv.states for lv in reversed(plan.levels)]
-                               + [product.terminal_states])
+        levels = list(reversed(plan.levels))
+        order = np.concatenate([lv.states for lv in levels] + [product.terminal_states])
+        starts = np.cumsum([0] + [lv.states.size for lv in levels])
         pos = np.empty(product.n_states, dtype=np.int64)
         pos[order] = np.arange(order.size)
-        mats, off = [], 0
-        for lv in reversed(plan.levels):
-            off += lv.states.size
+        mats = []
+        for lv in levels:
             T = lv.T
-            mats.append(sp.csr_matrix((T.data, pos[T.indices] - off, T.indptr),
-                                      shape=(T.shape[0], product.n_states - off)))
+            succ, col = np.unique(pos[T.indices], return_inverse=True)
+            F = sp.csr_matrix((T.data, col.reshape(-1), T.indptr), shape=(T.shape[0], succ.size))
+            block = np.searchsorted(starts, succ, side="right") - 1
+            cut = np.concatenate(([0], np.flatnonzero(np.diff(block)) + 1, [succ.size]))
+            targets = []
+            for k0, k1 in zip(cut[:-1].tolist(), cut[1:].tolist(), strict=True):
+                t = int(block[k0])
+                loc = succ[k0:k1] - starts[t]
+                whole = int(loc[-1] - loc[0]) + 1 == k1 - k0
+                targets.append((t, k0, k1, slice(int(loc[0]), int(loc[-1]) + 1) if whole else loc))
+            mats.append((F, targets))
         plan.forward = mats
     return plan.forward
 
 
-def _forward_split(product: ProductMDP, plan: Plan, act: np.ndarray):
-    """Forward (occupancy) evaluation of the acyclic product for every column of ``act``.
+def _forward_dense(product: ProductMDP, plan: Plan, act: np.ndarray, cols: np.ndarray,
+                   chunk: int = EVAL_CHUNK) -> tuple[np.ndarray, np.ndarray]:
+    """Forward (occupancy) evaluation of the acyclic product for the columns ``cols`` of
+    ``act``, ``chunk`` columns at a time.
 
-    Columns whose policies agree on every state reached so far share one mass vector; a group
-    splits only where its members act differently at a reached state, so the work grows
-    with the number of distinct *canonical* policies (actions at reached states only).
-    Only the mass of states not yet processed is kept. Returns (canonical local actions
-    (n × g), terminal distribution (n_terminal × g), group of each column (m,)).
+    Columns that act alike on every state reached so far share one mass column (a group; a
+    group splits where its members act differently at a reached state). Level by level
+    (forward order) the mass of all groups is one dense (states × groups) block, allocated
+    when mass first reaches the level and dropped once it is processed. Each (state, action)
+    pair some group uses sends that mass (zeroed for groups acting otherwise) through its
+    row in one sparse product per level; at most states all groups agree, so the work is
+    about (chosen nonzeros) × groups. Returns (canonical local actions (u × n_states): -1 at
+    terminals and unreached states, terminal distribution (n_terminal × u)).
     """
-    n, m = act.shape
+    n, u = act.shape[0], cols.size
     mats = _forward_matrices(product, plan)
-    group_of = np.zeros(m, dtype=np.int64)
     levels = list(reversed(plan.levels))
+    sizes = [lv.states.size for lv in levels] + [product.terminal_states.size]
     order0 = np.concatenate([lv.states for lv in levels] + [product.terminal_states])
-    d = np.zeros((n, 1))
-    d[int(np.flatnonzero(order0 == product.initial)[0]), 0] = 1.0
-    history = []
-    for level, F in zip(levels, mats, strict=True):
-        st = level.states
-        n_l = st.size
-        dl = d[:n_l]
-        if not dl.any():
-            d = d[n_l:]
-            continue
-        live = np.flatnonzero(dl.any(axis=1))  # states some group reaches
-        la = np.where((dl[live] > 0)[:, group_of], act[st[live]], -1)
-        first, inv = _unique_cols_fast(np.vstack([group_of[None, :], la]))
-        parent = group_of[first]
-        if parent.size != d.shape[1] or not np.array_equal(parent, np.arange(parent.size)):
-            d = d[:, parent]
-        group_of = inv
-        A = la[:, first]  # (n_live, g): local action of each group at each live state
-        history.append((st[live], A, parent))
-        dl = d[live]
-        base = level.base[live]
-        T_live = F[(base[:, None] + np.arange(level.cmax)).ravel()[
-            (np.arange(level.cmax)[None, :] < level.count[live][:, None]).ravel()]]
-        offs = np.concatenate(([0], np.cumsum(level.count[live])[:-1]))
-        M = np.zeros((T_live.shape[0], first.size))
-        i, j = np.nonzero(A >= 0)
-        M[offs[i] + A[i, j], j] = dl[i, j]
-        d = d[n_l:] + T_live.T @ M
-    g = d.shape[1]
-    canon = np.full((n, g), -1, dtype=act.dtype)
-    anc = np.arange(g)
-    for states, A, parent in reversed(history):
-        canon[states] = A[:, anc]
-        anc = parent[anc]
-    return canon, d, group_of
+    p0 = int(np.flatnonzero(order0 == product.initial)[0])
+    b0 = int(np.searchsorted(np.cumsum(sizes), p0, side="right"))
+    canon = np.empty((u, n), dtype=act.dtype)
+    dist = np.zeros((product.terminal_states.size, u))
+    for c0 in range(0, u, chunk):
+        cc = cols[c0:c0 + chunk]
+        g = cc.size
+        grp, rep = np.zeros(g, dtype=np.int64), np.zeros(1, dtype=np.int64)
+        blocks: list[np.ndarray | None] = [None] * len(sizes)
+        blocks[b0] = np.zeros((sizes[b0], 1))
+        blocks[b0][p0 - sum(sizes[:b0])] = 1.0
+        alive = {b0}  # blocks holding mass, not yet processed
+        a = np.take(act, cc, axis=1)
+        Cb = np.full((n, g), -1, dtype=act.dtype)
+        for t, (level, (F, targets)) in enumerate(zip(levels, mats, strict=True)):
+            Dl, blocks[t] = blocks[t], None
+            if Dl is None:
+                continue
+            alive.discard(t)
+            reach = Dl > 0
+            live = np.flatnonzero(reach.any(axis=1))
+            if live.size == 0:
+                continue
+            st = level.states[live]
+            C = np.where(reach[live][:, grp], a[st], -1)  # per column; -1: not reached
+            Cb[st] = C
+            top = C.max(axis=1)
+            split = np.flatnonzero(((top[:, None] != C) & (C >= 0)).any(axis=1))
+            if split.size:  # groups split where their members act differently
+                new_rep, new_grp = _unique_rows(np.vstack((grp[None, :], C[split])).T)
+                parent = grp[new_rep]
+                if not np.array_equal(parent, np.arange(rep.size)):
+                    Dl = Dl[:, parent]
+                    for x in alive:
+                        blocks[x] = blocks[x][:, parent]
+                rep, grp = new_rep, new_grp
+            C = C[:, rep]
+            top = C.max(axis=1)
+            mixed = np.flatnonzero(((top[:, None] != C) & (C >= 0)).any(axis=1))
+            pi, pa = np.arange(live.size), top.astype(np.int64)
+            if mixed.size:  # every action used at a mixed state gets its own pair
+                Cm = C[mixed]
+                used = np.zeros((mixed.size, level.cmax), dtype=bool)
+                used.ravel()[(np.arange(mixed.size)[:, None] * level.cmax + Cm)[Cm >= 0]] = True
+                mi, ma = np.nonzero(used)
+                keep = np.ones(live.size, dtype=bool)
+                keep[mixed] = False
+                pi = np.concatenate((pi[keep], mixed[mi]))
+                pa = np.concatenate((pa[keep], ma))
+            X = Dl[live[pi]]
+            if mixed.size:
+                X[pi.size - mi.size:] *= C[mixed[mi]] == ma[:, None]
+            Y = F[level.base[live[pi]] + pa].T @ X
+            for tt, k0, k1, dest in targets:
+                if blocks[tt] is None:
+                    blocks[tt] = np.zeros((sizes[tt], rep.size))
+                    alive.add(tt)
+                blocks[tt][dest] += Y[k0:k1]
+        for s0 in range(0, n, 512):  # tiled transpose (a plain one is cache-hostile)
+            canon[c0:c0 + g, s0:s0 + 512] = Cb[s0:s0 + 512].T
+        if blocks[-1] is not None:
+            dist[:, c0:c0 + g] = blocks[-1][:, grp]
+    return canon, dist
 
 
 def _absorption(product: ProductMDP, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -504,20 +560,34 @@ def _absorption(product: ProductMDP, rows: np.ndarray) -> tuple[np.ndarray, np.n
 def evaluate(product: ProductMDP, plan: Plan, act: np.ndarray):
     """Evaluate the deterministic policies given as local actions (columns of ``act``).
 
-    Returns (canonical local actions (n × g): -1 at terminals and unreached states,
+    Returns (canonical local actions (g × n_states): -1 at terminals and unreached states,
     terminal distributions (n_terminal × g), group of each column (m,)).
     """
+    first, inv = _unique_cols(act)
     if plan.acyclic:
-        return _forward_split(product, plan, act)
-    first, inv = _unique_rows(act.T)
-    canon = np.empty((act.shape[0], first.size), dtype=np.int64)
-    dist = np.zeros((product.terminal_states.size, first.size))
-    for j, col in enumerate(first):
-        rows = to_rows(product, act[:, [col]])[:, 0]
-        dist[:, j], reached = _absorption(product, rows)
-        canon[:, j] = np.where(reached, act[:, col], -1)
-    f2, inv2 = _unique_rows(canon.T)
-    return canon[:, f2], dist[:, f2], inv2[inv]
+        canon, dist = _forward_dense(product, plan, act, first)
+    else:
+        canon = np.empty((first.size, act.shape[0]), dtype=act.dtype)
+        dist = np.zeros((product.terminal_states.size, first.size))
+        for j, col in enumerate(first):
+            rows = to_rows(product, act[:, [col]])[:, 0]
+            dist[:, j], reached = _absorption(product, rows)
+            canon[j] = np.where(reached, act[:, col], -1)
+    f2, inv2 = _unique_rows_varying(canon)
+    return canon[f2], dist[:, f2], inv2[inv]
+
+
+def _policy_rows(product: ProductMDP, canon: np.ndarray, order: np.ndarray,
+                 block: int = 64) -> np.ndarray:
+    """Product choice rows (int32, -1 stays -1) of the canonical policies ``canon[order]``."""
+    out = np.empty((order.size, product.n_states), dtype=np.int32)
+    rs = product.row_starts[:-1].astype(np.int32)
+    for lo in range(0, order.size, block):
+        c = canon[order[lo:lo + block]]
+        o = out[lo:lo + block]
+        np.add(c, rs, out=o, dtype=np.int32)
+        np.copyto(o, -1, where=c < 0)
+    return out
 
 
 def pareto_filter(values: np.ndarray, eq_tol: float = 1e-12,
@@ -578,7 +648,8 @@ def solve(product: ProductMDP, objectives: list[frozenset[int]], weights: np.nda
     eps = np.full(m, np.inf)
     optimum = np.zeros(m)
     n = product.n_states
-    act_all = np.full((n, m), -1, dtype=np.int16 if _max_c(plan) < 2**15 else np.int64)
+    acts: list[np.ndarray] = []  # local actions of the columns in solve order
+    done: list[np.ndarray] = []
     ta = time.perf_counter()
     for refined in (False, True):
         cols_all = np.flatnonzero(need == refined)
@@ -590,29 +661,25 @@ def solve(product: ProductMDP, objectives: list[frozenset[int]], weights: np.nda
             act, Vp, e = bellman(product, plan, R @ Wc, sec, tol)
             optimum[cols] = Vp[product.initial]
             eps[cols] = e
-            act_all[:, cols] = act
+            acts.append(act)
+            done.append(cols)
     tb = time.perf_counter()
-    known: dict[bytes, int] = {}
-    pol_list: list[np.ndarray] = []
-    dist_list: list[np.ndarray] = []
-    policy_index = np.zeros(m, dtype=np.int64)
-    for start in range(0, m, EVAL_CHUNK):
-        canon, dist, group_of = evaluate(product, plan, act_all[:, start:start + EVAL_CHUNK])
-        rows = to_rows(product, canon).astype(np.int32)
-        gid = np.empty(canon.shape[1], dtype=np.int64)
-        for g in range(canon.shape[1]):
-            key = rows[:, g].tobytes()
-            if key not in known:
-                known[key] = len(pol_list)
-                pol_list.append(rows[:, g])
-                dist_list.append(dist[:, g])
-            gid[g] = known[key]
-        policy_index[start:start + EVAL_CHUNK] = gid[group_of]
+    act_all = (np.concatenate(acts, axis=1) if acts
+               else np.full((n, 0), -1, dtype=_act_dtype(plan)))
+    del acts
+    canon, tdist, group_solved = evaluate(product, plan, act_all)
+    group_of = np.empty(m, dtype=np.int64)
+    group_of[np.concatenate([*done, np.zeros(0, np.int64)])] = group_solved
+    # number the distinct policies in order of first use
+    first_use = np.full(canon.shape[0], m, dtype=np.int64)
+    np.minimum.at(first_use, group_of, np.arange(m))
+    rank = np.argsort(first_use, kind="stable")
+    renum = np.empty_like(rank)
+    renum[rank] = np.arange(rank.size)
+    policy_index = renum[group_of]
+    policies = _policy_rows(product, canon, rank)
+    tdist = tdist[:, rank]
     t_solve, t_eval = tb - ta, time.perf_counter() - tb
-    pol_first, term_dist_u = pol_list, dist_list
-    policies = (np.stack(pol_first) if pol_first
-                else np.zeros((0, product.n_states), dtype=np.int32))
-    tdist = np.stack(term_dist_u, axis=1) if term_dist_u else np.zeros((R.shape[0], 0))
     node_out = np.zeros((product.n_nodes, tdist.shape[1]))
     np.add.at(node_out, product.terminal_node, tdist)
     outcomes_u = node_out.T  # (u, n_nodes)
