@@ -36,6 +36,7 @@ class Emit(StrEnum):
     mdp = "mdp"
     objectives = "objectives"
     prism = "prism"
+    prism_mdp = "prism-mdp"
     drn = "drn"
 
 
@@ -166,7 +167,7 @@ def compile_cmd(spec: SpecPath,
     options = make_options(define, semantics, completion, alphabet, ltlf_backend, max_states)
     out = Output(fmt)
     needs_mdp = emit in (Emit.stats, Emit.mdp, Emit.json, Emit.objectives, Emit.prism,
-                         Emit.drn)
+                         Emit.prism_mdp, Emit.drn)
     compiled = run_compile(spec, options, out, with_mdp=needs_mdp)
     from prefc import emit as emitters
 

@@ -71,14 +71,20 @@ def emit(compiled: Compiled, what: str, *, order: str = "weak",
     if what == "prism":
         from prefc.backends.prism import write_prism
 
-        write_prism(compiled, order, output)
+        write_prism(compiled, order, output, overrides=compiled.options.overrides)
+        return None
+    if what == "prism-mdp":
+        from prefc.backends.prism import mdp_only
+
+        mdp_only(compiled, output, overrides=compiled.options.overrides)
         return None
     if what == "drn":
         from prefc.backends.drn import product_to_drn
         from prefc.product import build_product
 
         product = build_product(_need_mdp(compiled, what), compiled.pdfa)
-        return product_to_drn(product, compiled.pdfa, order)
+        return product_to_drn(product, compiled.pdfa, order, mdp=compiled.mdp,
+                              name=compiled.name)
     raise ValueError(what)
 
 

@@ -48,6 +48,7 @@ class Compiled:
     mdp: ExplicitMDP | None
     diagnostics: list[Diagnostic]  # warnings and notes of every stage
     timings: dict[str, float]  # seconds per stage
+    options: Options = field(default_factory=Options)  # what it was compiled with
 
 
 class _Timer:
@@ -99,7 +100,7 @@ def compile_source(source: SourceFile, options: Options | None = None, *,
         pdfa = fold_initial(build_pdfa(order.dfas, order.geq, order.goals, spec.atoms,
                                        semantics))
     return Compiled(Path(source.path).stem, source.path, spec, order, pdfa, mdp, diagnostics,
-                    timer.times)
+                    timer.times, options)
 
 
 def compile_file(path: str | Path, options: Options | None = None, *,
