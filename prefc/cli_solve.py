@@ -112,6 +112,16 @@ def solve_cmd(spec: SpecPath, order: OrderOpt = "weak",
                   help="bound on the number of objectives (strong order)")] = 64,
               backend: Annotated[str, typer.Option(
                   "--backend", help="builtin | storm (Storm through stormpy)")] = "builtin",
+              front: Annotated[bool, typer.Option(
+                  "--front", help="the whole Pareto front, exactly")] = False,
+              epsilon: Annotated[float | None, typer.Option(
+                  help="with --front: stop within this distance of the front")] = None,
+              maximize: Annotated[str | None, typer.Option(
+                  "--maximize", help="an objective Zi (or i) to maximise by LP")] = None,
+              subject_to: Annotated[list[str] | None, typer.Option(
+                  "--subject-to", help='a constraint, e.g. "Z2 >= 0.8" (repeatable)')] = None,
+              plot: Annotated[Path | None, typer.Option(
+                  "--plot", help="draw the front: front.png | front.svg")] = None,
               define: Defines = None, semantics: Semantics = None,
               completion: Completion = None, alphabet: AlphabetOpt = None,
               ltlf_backend: Backend = "native", max_states: MaxStates = 10_000_000,
@@ -148,6 +158,22 @@ def solve_cmd(spec: SpecPath, order: OrderOpt = "weak",
                 from prefc.backends.registry import solve_with
 
                 result = solve_with(backend, product, objectives, w, order)
+        if subject_to and maximize is None:
+            usage_error("--subject-to needs --maximize Zi")
+        pareto, query = None, None
+        if front or epsilon is not None or plot is not None:
+            from prefc.front import pareto_front
+
+            with stage(console, "computing the Pareto front", timings, "front"):
+                pareto = pareto_front(product, objectives, epsilon=epsilon)
+        if maximize is not None:
+            from prefc.lp import maximize as lp_maximize
+            from prefc.lp import parse_constraint, parse_objective
+
+            k = len(objectives)
+            with stage(console, "solving the constrained LP", timings, "lp"):
+                query = lp_maximize(product, objectives, parse_objective(maximize, k),
+                                    [parse_constraint(c, k) for c in subject_to or []])
     except PrefcError as exc:
         raise _fail(out, exc.diagnostics) from None
     stats = {"mdp_states": mdp.n_states, "mdp_transitions": mdp.n_transitions,
@@ -156,8 +182,14 @@ def solve_cmd(spec: SpecPath, order: OrderOpt = "weak",
     if fmt == Format.json:
         from prefc.emit import dumps
 
-        sys.stdout.write(dumps(solve_document(result, compiled.pdfa, order,
-                                              extra_stats=stats)) + "\n")
+        doc = solve_document(result, compiled.pdfa, order, extra_stats=stats)
+        if pareto is not None:
+            doc["front"] = pareto.document()
+        if query is not None:
+            from prefc.front_report import query_document
+
+            doc["query"] = query_document(query, [f"Z{i + 1}" for i in range(len(objectives))])
+        sys.stdout.write(dumps(doc) + "\n")
     else:
         names = node_names(compiled.pdfa)
         stdout = stdout_console()
@@ -168,6 +200,21 @@ def solve_cmd(spec: SpecPath, order: OrderOpt = "weak",
                      f"product {product.n_states:,} / {product.n_transitions:,}",
                      highlight=False)
         stdout.print(solve_table(result, compiled.pdfa, limit=show))
+        from prefc.front_report import front_table, query_table
+
+        if pareto is not None:
+            stdout.print(front_table(pareto, compiled.pdfa, limit=show))
+        if query is not None:
+            stdout.print(query_table(query, compiled.pdfa,
+                                     [f"Z{i + 1}" for i in range(len(objectives))]))
+    if plot is not None and pareto is not None:
+        from prefc.plot import plot_front
+
+        try:
+            plot_front(pareto, plot, [f"Z{i + 1}" for i in range(len(objectives))],
+                       title=f"{compiled.name}: {order} order, {pareto.n_vertices} vertices")
+        except (OSError, ValueError) as exc:
+            usage_error(f"cannot write the plot {plot}: {exc}")
     if policy_out is not None:
         from prefc.policy import policy_document, save_policy
 

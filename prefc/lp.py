@@ -302,24 +302,31 @@ def policy_from_occupancy(product: ProductMDP, y: np.ndarray) -> RandomizedPolic
     return RandomizedPolicy(probs)
 
 
-def evaluate_randomized(product: ProductMDP, objectives: list[frozenset[int]],
-                        policy: RandomizedPolicy) -> tuple[np.ndarray, np.ndarray]:
-    """(values (k,), outcomes (n_nodes,)) of a randomized memoryless policy, exactly."""
+def occupancy(product: ProductMDP, policy: RandomizedPolicy) -> tuple[np.ndarray, np.ndarray]:
+    """(expected visits of every state (terminal: absorption probability), the induced
+    chain P (n × n)) of a randomized memoryless policy, by one sparse linear solve."""
     owner = product.choice_state()
     n = product.n_states
     B = sp.csr_matrix((policy.probs, (owner, np.arange(product.n_choices))),
                       shape=(n, product.n_choices))
-    P = (B @ product.transitions).tocsr()  # (n, n) the induced Markov chain
-    term = product.is_terminal()
-    nt = np.flatnonzero(~term)
-    Q = P[nt][:, nt]
-    A = (sp.identity(nt.size, format="csc") - Q.T).tocsc()
+    P = (B @ product.transitions).tocsr()
+    nt = np.flatnonzero(~product.is_terminal())
+    A = (sp.identity(nt.size, format="csc") - P[nt][:, nt].T).tocsc()
     e = np.zeros(nt.size)
     e[np.searchsorted(nt, product.initial)] = 1.0
     y = np.atleast_1d(spla.spsolve(A, e)) if nt.size else e
-    dist = P[nt][:, product.terminal_states].T @ y
-    outcomes = np.zeros(product.n_nodes)
-    np.add.at(outcomes, product.terminal_node, dist)
+    visits = np.zeros(n)
+    visits[nt] = y
+    visits[product.terminal_states] = P[nt][:, product.terminal_states].T @ y
+    return visits, P
+
+
+def evaluate_randomized(product: ProductMDP, objectives: list[frozenset[int]],
+                        policy: RandomizedPolicy) -> tuple[np.ndarray, np.ndarray]:
+    """(values (k,), outcomes (n_nodes,)) of a randomized memoryless policy, exactly."""
+    visits, _ = occupancy(product, policy)
+    outcomes = np.bincount(product.terminal_node, weights=visits[product.terminal_states],
+                           minlength=product.n_nodes)
     return outcomes @ membership(objectives, product.n_nodes), outcomes
 
 
