@@ -197,7 +197,8 @@ class OccupancyLP:
             return
         sets = self.pricing_sets(constraints)
         m = len(sets)
-        W = [np.concatenate([weights, np.zeros(m - len(weights))])]
+        first = np.concatenate([np.maximum(weights, 0.0), np.zeros(m - len(weights))])
+        W = [first] if first.sum() > 0 else []
         for j in range(m):
             W.append(np.eye(m)[j])
         res = solve(self.product, sets, np.array(W), plan=self.plan, check_proper=False)
@@ -209,6 +210,7 @@ class OccupancyLP:
         """Phase 1: min Σ elastic slack. (feasible, a separating weight vector if not)."""
         if not constraints:
             return True, None
+        self.seed(np.zeros(len(self.objectives)), constraints)
         A, b = self.rows_of(constraints)
         nc = len(constraints)
         for _ in range(MAX_ROUNDS):
@@ -244,6 +246,7 @@ class OccupancyLP:
 
     def optimise(self, w: np.ndarray, constraints: list[Constraint], tol: float = 1e-9):
         """max w·V(y) subject to the constraints (assumed feasible): (optimum, y, gap)."""
+        self.seed(w, constraints)
         A, b = self.rows_of(constraints)
         cobj = -(self.C @ w)
         gap = np.inf
