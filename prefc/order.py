@@ -129,6 +129,9 @@ def resolve(goals: Sequence[Goal], relations: Sequence[Relation],
                     continue
                 same[i, j] = same[j, i] = True
     reporter.raise_if_errors()
+    _check_with_equal_languages(goals, relations, adj, same & ~(reach & reach.T), edge_rel,
+                                reporter)
+    reporter.raise_if_errors()
     n_cls, cls = connected_components(same, directed=False)
     members: list[list[int]] = [[] for _ in range(n_cls)]
     for i in range(n):
@@ -193,6 +196,48 @@ def resolve(goals: Sequence[Goal], relations: Sequence[Relation],
             geq = bigger
     reporter.raise_if_errors()
     return Order(infos, formulas, class_dfas, geq, reporter.diagnostics)
+
+
+def _check_with_equal_languages(goals: Sequence[Goal], relations: Sequence[Relation],
+                                adj: np.ndarray, lang: np.ndarray,
+                                edge_rel: dict[tuple[int, int], Relation],
+                                reporter: Reporter) -> None:
+    """Goals of equal language are indifferent: with those pairs added to the declared
+    relation (``lang``: the pairs found equal on their DFAs), a strict pair must still not
+    lie on a cycle and an asserted `<>` pair must still be unordered (x = y, z = w, x > z,
+    w > y is cyclic; x = y, x > z, y <> z is not incomparable; nor is a1 <> a2 when a1 and
+    a2 have the same language)."""
+    if not lang.any():
+        return
+    n = len(goals)
+    rel = dict(edge_rel)
+    for i, j in zip(*np.nonzero(lang), strict=True):
+        rel.setdefault((int(i), int(j)), Relation("=", int(i), int(j), goals[int(j)].span))
+    reach = _closure(adj | lang)
+
+    def cause(a: int, b: int) -> list[Label]:
+        out = []
+        for r in _path(rel, n, a, b):
+            x, y = goals[r.better].name, goals[r.worse].name
+            text = (f"`{x}` and `{y}` have the same language" if r.op == "=" else
+                    f"`{x} {r.op} {y}` declared here")
+            out.append(Label(r.span, text))
+        return out
+
+    for r in relations:
+        a, b = goals[r.better].name, goals[r.worse].name
+        if r.op == ">" and reach[r.worse, r.better]:
+            reporter.error("E0303", f"`{a} > {b}` is strict, but with the goals of equal "
+                           f"language the relations give `{b} >= {a}`", r.span,
+                           labels=cause(r.worse, r.better),
+                           help="goals with the same language are indifferent; change a "
+                                "formula or the preference")
+        elif r.op == "<>" and (reach[r.better, r.worse] or reach[r.worse, r.better]):
+            hi, lo = (r.better, r.worse) if reach[r.better, r.worse] else (r.worse, r.better)
+            reporter.error("E0302", f"`{a} <> {b}` is asserted, but with the goals of equal "
+                           f"language the relations order them: `{goals[hi].name} >= "
+                           f"{goals[lo].name}`", r.span, labels=cause(hi, lo),
+                           help="goals with the same language are indifferent")
 
 
 def _same_language(a: DFA, b: DFA) -> bool:
