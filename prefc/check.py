@@ -144,6 +144,8 @@ class _LtlfBuilder:
         if name in env:
             return env[name]
         decl = self.scope.decls.get(name)
+        if decl is None and name.lower() in _CONSTANT_SPELLINGS:  # ltlf2dfa: TRUE, Last
+            return _CONSTANT_SPELLINGS[name.lower()]
         if decl is None:
             self.reporter.error("E0201", f"undeclared name `{name}`", expr.span,
                                 help=f"declare it, e.g. `prop {name};`")
@@ -199,6 +201,7 @@ class _LtlfBuilder:
         return result
 
 
+_CONSTANT_SPELLINGS = {"true": ltlf.TRUE, "false": ltlf.FALSE, "last": ltlf.LAST}
 _LTLF_BINARY = {"&": "and", "|": "or", "->": "implies", "<->": "iff", "U": "U", "R": "R"}
 
 

@@ -7,6 +7,7 @@ Lark's LALR parser and its non-recursive transformer never recurse, so a patholo
 from __future__ import annotations
 
 from functools import cache
+from itertools import pairwise
 
 from lark import Lark, Token, v_args
 from lark.exceptions import (
@@ -124,8 +125,33 @@ class _Builder(Transformer_NonRecursive):
     @v_args(meta=True)
     def unop(self, meta, children):
         op, operand = children
+        if op.type == "STACKED":  # `GF a`: one token, several operators (G (F a))
+            return self.stacked(op, operand, self.span(meta).end)
         op = "!" if str(op) in ("!", "~") else str(op)
         return self.expr(ast.Unary(self.span(meta), op, operand), operand)
+
+    def stacked(self, token: Token, operand: ast.Expr, end: int) -> ast.Expr:
+        text, ops, k = str(token), [], 0
+        while k < len(text):
+            size = 2 if text.startswith("WX", k) else 1
+            ops.append((k, text[k:k + size]))
+            k += size
+        node = operand
+        for k, op in reversed(ops):
+            span = Span(self.source, token.start_pos + self.offset + k, end)
+            node = self.expr(ast.Unary(span, op, node), node)
+        return node
+
+    @v_args(meta=True)
+    def iff_chain(self, meta, children):
+        """``a <-> b``; a longer chain means all equal, as in ltlf2dfa: (a<->b) & (b<->c)."""
+        operands = children[0::2]
+        pairs = [self.expr(ast.Binary(x.span.to(y.span), "<->", x, y), x, y)
+                 for x, y in pairwise(operands)]
+        node = pairs[0]
+        for pair in pairs[1:]:
+            node = self.expr(ast.Binary(node.span.to(pair.span), "&", node, pair), node, pair)
+        return node
 
     @v_args(meta=True)
     def negate(self, meta, children):
@@ -329,6 +355,8 @@ def _expected(exc: UnexpectedToken | UnexpectedEOF) -> str:
     parser = _parser()
     shown: list[str] = []
     for n in names:
+        if n == "STACKED":  # `GF`: the single operators are listed already
+            continue
         if n in _PRETTY:
             shown.append(_PRETTY[n])
             continue

@@ -128,3 +128,39 @@ def test_relation_dataclass_is_normalised() -> None:
     src = SourceFile("t", "x")
     r = Relation(">", 0, 1, Span(src, 0, 1))
     assert r.better == 0 and r.worse == 1
+
+
+def _native(text: str, atoms=("a", "b", "c")):
+    from prefc.automata import ltlf_to_dfa, powerset_alphabet
+
+    decls = "".join(f"prop {x}; " for x in atoms)
+    spec = checked(f"{decls}goal g = {text};")
+    return ltlf_to_dfa(spec.goals[0].formula, powerset_alphabet(atoms))
+
+
+@pytest.mark.parametrize(("text", "meaning"), [
+    ("a R b U c", "(a R b) U c"),            # ltlf2dfa: R binds tighter than U
+    ("a U b R c", "a U (b R c)"),
+    ("a -> b -> c", "(a -> b) -> c"),        # ltlf2dfa folds implications to the left
+    ("a <-> b <-> c", "(a & b & c) | (!a & !b & !c)"),   # ... and reads a chain as all-equal
+    ("(a <-> b) <-> c", "(a <-> b) <-> c"),
+    ("GF a", "G (F a)"),                     # stacked unary operators, as ltlf2dfa lexes them
+    ("FG a", "F (G a)"),
+    ("XX a", "X (X a)"),
+    ("XWX a", "X (WX a)"),
+    ("G!a", "G (!a)"),
+    ("TRUE U a", "true U a"),                # ltlf2dfa's constants are case-insensitive
+    ("F (a & LAST)", "F (a & last)"),
+    ("G (a | False)", "G a"),
+])
+def test_formulas_mean_what_ltlf2dfa_reads(text: str, meaning: str) -> None:
+    from prefc.automata import equivalent
+
+    assert equivalent(_native(text), _native(meaning)), (text, meaning)
+
+
+def test_ltlf2dfa_parses_these_formulas_the_same_way() -> None:
+    ltlf2dfa_parser = pytest.importorskip("ltlf2dfa.parser.ltlf")
+    parser = ltlf2dfa_parser.LTLfParser()
+    for text in ("a R b U c", "a -> b -> c", "a <-> b <-> c", "GF a", "XX a", "TRUE U a"):
+        parser(text)  # ltlf2dfa accepts each one (the cases above say what they mean)
