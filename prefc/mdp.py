@@ -44,6 +44,7 @@ from prefc.source import Span
 
 __all__ = [
     "build_mdp",
+    "check_overrides",
     "end_components",
     "mdp_stats",
     "mdp_to_json",
@@ -276,11 +277,13 @@ def _collect(items: Sequence[ast.Item], reporter: Reporter):
     return consts, formulas, props, blocks
 
 
-def _compile_model(
-    items: Sequence[ast.Item], overrides: Mapping[str, str], reporter: Reporter
-) -> tuple[_Model | None, _Consts, Scope | None]:
-    consts_d, formulas_d, props_d, blocks = _collect(items, reporter)
-    formulas = {k: v.expr for k, v in formulas_d.items()}
+def _resolve_consts(
+    consts_d: Mapping[str, ast.ConstDecl],
+    formulas: Mapping[str, ast.Expr],
+    overrides: Mapping[str, str],
+    reporter: Reporter,
+) -> _Consts:
+    """Every constant's value (overrides applied, each checked against its type)."""
     consts = _Consts(consts_d, overrides, formulas, reporter)
     for name in overrides:
         if name not in consts_d:
@@ -292,6 +295,24 @@ def _compile_model(
             )
     for name in consts_d:
         _ = consts[name]
+    return consts
+
+
+def check_overrides(items: Sequence[ast.Item], overrides: Mapping[str, str]) -> None:
+    """Check ``-D`` overrides (known names, values of the constants' types) and the
+    constants themselves, without building the MDP; raises PrefcError (E0212, ...)."""
+    reporter = Reporter()
+    consts_d, formulas_d, _, _ = _collect(items, Reporter())
+    _resolve_consts(consts_d, {k: v.expr for k, v in formulas_d.items()}, overrides, reporter)
+    reporter.raise_if_errors()
+
+
+def _compile_model(
+    items: Sequence[ast.Item], overrides: Mapping[str, str], reporter: Reporter
+) -> tuple[_Model | None, _Consts, Scope | None]:
+    consts_d, formulas_d, props_d, blocks = _collect(items, reporter)
+    formulas = {k: v.expr for k, v in formulas_d.items()}
+    consts = _resolve_consts(consts_d, formulas, overrides, reporter)
     if not blocks:
         reporter.error("E0514", "this spec has no `mdp { }` block")
         return None, consts, None

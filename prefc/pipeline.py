@@ -14,7 +14,6 @@ from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from prefc import ast
 from prefc.check import CheckedSpec, check
 from prefc.diagnostics import Diagnostic, PrefcError
 from prefc.explicit import ExplicitMDP, Letter, letter_sort_key
@@ -83,8 +82,10 @@ def compile_source(source: SourceFile, options: Options | None = None, *,
 
         with timer.stage("mdp"):
             mdp = build_mdp(spec.items, options.overrides, options.max_states)
-    elif options.overrides and spec.mdp is None:
-        _check_overrides_without_mdp(spec, options)
+    elif options.overrides:  # the MDP is not built: still check every -D
+        from prefc.mdp import check_overrides
+
+        check_overrides(spec.items, options.overrides)
     alphabet = _alphabet(spec, mdp, options)
     semantics = options.semantics or str(spec.option("semantics", "MaxAE"))
     completion = options.completion or str(spec.option("completion", "worst"))
@@ -114,14 +115,6 @@ def check_file(path: str | Path, options: Options | None = None) -> list[Diagnos
         return compile_file(path, options).diagnostics
     except PrefcError as exc:
         return exc.diagnostics
-
-
-def _check_overrides_without_mdp(spec: CheckedSpec, options: Options) -> None:
-    consts = {i.name.name for i in spec.items if isinstance(i, ast.ConstDecl)}
-    for key in options.overrides:
-        if key not in consts:
-            raise PrefcError([Diagnostic.error("E0212", f"-D {key}: no constant `{key}` in "
-                                               "this spec")])
 
 
 def _alphabet(spec: CheckedSpec, mdp: ExplicitMDP | None, options: Options

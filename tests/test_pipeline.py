@@ -95,3 +95,19 @@ def test_compiler_only_raises_located_diagnostics(cut: int, insert: str) -> None
                 assert 0 <= d.span.start <= d.span.end <= len(d.span.source.text)
                 assert d.span.source.path in ("m.pref", "<stdlib>/patterns.pref")
             assert "Traceback" not in d.render()
+
+
+def test_overrides_are_checked_even_when_the_mdp_is_not_built() -> None:
+    garden = str(EXAMPLES / "garden.pref")
+    for bad in ("slip=maybe", "nosuch=1", "BATTERY=1.5"):
+        result = invoke("compile", garden, "--alphabet", "powerset", "-D", bad)
+        assert result.exit_code == 1, (bad, result.stderr)
+        assert "E0212" in result.stderr, result.stderr
+    spec = "const int N = 3; prop a; goal g = F a;"
+    try:
+        compile_source(SourceFile("t.pref", spec), Options(overrides={"N": "abc"}))
+    except PrefcError as exc:
+        assert [d.code for d in exc.diagnostics] == ["E0212"]
+        assert exc.diagnostics[0].span is not None
+    else:
+        raise AssertionError("-D N=abc on an int constant was accepted")
