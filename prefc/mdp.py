@@ -1247,6 +1247,13 @@ def end_components(mdp: ExplicitMDP) -> list[np.ndarray]:
     A policy that enters one of them and stays never terminates; the model is terminating
     (every policy proper) iff this list is empty.
     """
+    return _end_components(mdp)[0]
+
+
+def _end_components(mdp: ExplicitMDP) -> tuple[list[np.ndarray], int]:
+    """End components and the number of SCC rounds used (each round drops every choice
+    that can leave its strongly connected component, so an acyclic model takes two
+    rounds however long its paths are)."""
     n, T = mdp.n_states, mdp.terminal
     P = mdp.transitions
     rows = P.shape[0]
@@ -1256,23 +1263,23 @@ def end_components(mdp: ExplicitMDP) -> list[np.ndarray]:
     alive_s = np.ones(n, dtype=bool)
     alive_s[T] = False
     alive_c = np.ones(rows, dtype=bool)
-    labels = np.zeros(n, dtype=np.int64)
+    rounds = 0
     while True:
-        # drop choices that may leave the alive states, then states without choices
+        rounds += 1
+        # choices that may leave the alive states go, then the states without choices
+        alive_c &= alive_s[cs]
         bad = ~alive_s[succ]
         alive_c &= np.bincount(entry_row[bad], minlength=rows) == 0
-        has = np.bincount(cs[alive_c], minlength=n) > 0
-        dying = alive_s & ~has
-        if dying.any():
-            alive_s &= has
-            continue
+        alive_s &= np.bincount(cs[alive_c], minlength=n) > 0
         if not alive_c.any():
-            return []
+            return [], rounds
         keep = alive_c[entry_row]
         graph = sp.csr_matrix(
             (np.ones(int(keep.sum())), (cs[entry_row[keep]], succ[keep])), shape=(n, n)
         )
         _, labels = sp.csgraph.connected_components(graph, directed=True, connection="strong")
+        # a choice into a state that just died leaves its component too (the dead state
+        # has no edges, so it is a component of its own)
         leaves = labels[succ] != labels[cs[entry_row]]
         leaving = np.bincount(entry_row[leaves & keep], minlength=rows) > 0
         if not (leaving & alive_c).any():
@@ -1282,7 +1289,7 @@ def end_components(mdp: ExplicitMDP) -> list[np.ndarray]:
     comps: dict[int, list[int]] = {}
     for s in states.tolist():
         comps.setdefault(int(labels[s]), []).append(s)
-    return sorted((np.array(v, dtype=np.int64) for v in comps.values()), key=lambda a: a[0])
+    return sorted((np.array(v, dtype=np.int64) for v in comps.values()), key=lambda a: a[0]), rounds
 
 
 def termination_diagnostics(mdp: ExplicitMDP, span: Span | None = None) -> list[Diagnostic]:

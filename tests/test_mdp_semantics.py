@@ -234,3 +234,21 @@ def test_valuations_and_terminal_row() -> None:
     assert (m.valuations[m.terminal] == -1).all()
     assert m.describe_state(m.terminal) == "s⊥"
     assert np.all(np.diff(m.choice_state()) >= 0)
+
+
+def test_properness_check_on_a_long_chain_takes_few_rounds() -> None:
+    """A chain of 3,000 states used to be peeled one state per pass (quadratic: a
+    100,000-state chain took minutes); SCC rounds drop every leaving choice at once."""
+    from prefc.mdp import _end_components
+
+    chain = """
+    mdp { module m { x : [0..3000] init 0;
+      [go] x < 3000 -> (x'=x+1);
+      [stop] true -> end; } }"""
+    comps, rounds = _end_components(build(chain, check_termination=False))
+    assert comps == [] and rounds <= 2
+    looping = chain.replace(
+        "[stop] true -> end;", "[stop] x < 3000 -> end; [spin] x = 3000 -> true;")
+    m = build(looping, check_termination=False)
+    comps, rounds = _end_components(m)
+    assert [c.tolist() for c in comps] == [[3000]] and rounds <= 3
