@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import itertools
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -44,7 +45,7 @@ class Front:
     objectives: list[frozenset[int]]
     values: np.ndarray  # (u, k) vertex value vectors, sorted lexicographically (descending)
     outcomes: np.ndarray  # (u, n_nodes) P(ending in node j) per vertex
-    policies: np.ndarray  # (u, n_states) int32 product choice rows (-1 terminal/unreached)
+    actions: np.ndarray  # (u, n_states) local action per state (-1 terminal/unreached)
     weights: np.ndarray  # (u, k) strictly positive weights each vertex policy is optimal for
     normals: np.ndarray  # (f, k) unit, non-negative outward normals of the front facets
     offsets: np.ndarray  # (f,) normal·v ≤ offset for every achievable v
@@ -60,6 +61,11 @@ class Front:
     @property
     def k(self) -> int:
         return len(self.objectives)
+
+    def policy_rows(self, product: ProductMDP, i: int) -> np.ndarray:
+        """Vertex i's deterministic policy as product choice rows (-1 where undefined)."""
+        a = self.actions[i].astype(np.int64)
+        return np.where(a >= 0, product.row_starts[:-1] + a, -1)
 
     def contains(self, v: np.ndarray, atol: float = 1e-9) -> bool:
         """Is ``v`` weakly dominated by the inner approximation (every facet: n·v ≤ offset)?"""
@@ -115,14 +121,18 @@ def inner_hull(points: np.ndarray, lo: np.ndarray) -> Hull:
     except QhullError:  # precision trouble: let Qhull merge harder
         hull = ConvexHull(pts, qhull_options="Qx C-0")
     eq = hull.equations
-    n, b = eq[:, :-1], -eq[:, -1]
-    front = (n >= -NEG).all(axis=1) & (n > NEG).any(axis=1)
+    n = eq[:, :-1]
+    front = np.flatnonzero((n >= -NEG).all(axis=1) & (n > NEG).any(axis=1))
     n = np.clip(n[front], 0.0, None)
     n /= np.linalg.norm(n, axis=1, keepdims=True)
-    n = np.unique(np.round(n, DIGITS), axis=0)
+    n, inv = np.unique(np.round(n, DIGITS), axis=0, return_inverse=True)
+    inv = inv.reshape(-1)
     n /= np.linalg.norm(n, axis=1, keepdims=True)
-    # a supporting hyperplane of the inner set for each (clipped) normal
-    b = (n @ pts.T).max(axis=1) if n.size else np.zeros(0)
+    # offset of each (clipped, merged) normal: the max over the points of its facets; the
+    # solver's certificate later bounds every achievable vector against exactly this offset
+    on = np.einsum("fk,fjk->fj", n[inv], pts[hull.simplices[front]]).max(axis=1)
+    b = np.full(n.shape[0], -np.inf)
+    np.maximum.at(b, inv, on)
     # extreme points among the inputs: Qhull's hull vertices that are input points
     vert_pts = pts[hull.vertices]
     key = {tuple(p) for p in vert_pts.tolist()}
@@ -143,7 +153,8 @@ def _key(n: np.ndarray) -> bytes:
 
 def pareto_front(product: ProductMDP, objectives: list[frozenset[int]], *,
                  epsilon: float | None = None, tol: float = TOL, plan: Plan | None = None,
-                 max_rounds: int = 500, max_vertices: int = 20_000) -> Front:
+                 max_rounds: int = 500, max_vertices: int = 20_000,
+                 progress: Callable[[dict[str, Any]], None] | None = None) -> Front:
     """The Pareto front (exact up to ``tol``, or within ``epsilon``) of the weighted sums."""
     t0 = time.perf_counter()
     k = len(objectives)
@@ -158,10 +169,7 @@ def pareto_front(product: ProductMDP, objectives: list[frozenset[int]], *,
         plan = make_plan(product)
     stats: dict[str, Any] = {"rounds": 0, "weights_solved": 0, "solve_s": 0.0, "hull_s": 0.0}
 
-    vals: list[np.ndarray] = []
-    outs: list[np.ndarray] = []
-    pols: list[np.ndarray] = []
-    certs: list[np.ndarray] = []
+    store = _Store(product)
     optimum: dict[bytes, float] = {}  # weighted-sum optimum per solved normal
 
     def run(W: np.ndarray, offsets: np.ndarray | None, add: bool = True) -> None:
@@ -175,24 +183,19 @@ def pareto_front(product: ProductMDP, objectives: list[frozenset[int]], *,
         if not res.certified.all():
             raise PrefcError([Diagnostic.error(
                 "E0602", "a weighted-sum policy could not be certified Pareto optimal")])
+        opt = np.maximum(res.optimum, (W * res.values).sum(axis=1))
         for i, w in enumerate(W):
-            v = res.values[i]
-            opt = max(float(res.optimum[i]), float(w @ v))
-            optimum[_key(w)] = opt
-            if not add or (offsets is not None and opt - offsets[i] <= threshold):
-                continue
-            if vals and np.abs(np.asarray(vals) - v).max(axis=1).min() <= 1e-12:
-                continue
-            vals.append(v.copy())
-            outs.append(res.outcomes[i].copy())
-            pols.append(res.policies[res.policy_index[i]].copy())
-            certs.append(res.certificates[i].copy())
+            optimum[_key(w)] = float(opt[i])
+        if not add:
+            return
+        new = np.ones(W.shape[0], dtype=bool) if offsets is None else opt - offsets > threshold
+        store.add(res, np.flatnonzero(new))
 
     if k == 1:
         run(np.ones((1, 1)), None)
-        v = vals[0]
-        return Front(list(objectives), np.asarray(vals), np.asarray(outs), np.asarray(pols),
-                     np.asarray(certs), np.ones((1, 1)), v.copy(), 0.0, True, tol,
+        v = store.values[0]
+        return Front(list(objectives), store.values, store.outcomes, store.actions,
+                     store.weights, np.ones((1, 1)), v.copy(), 0.0, True, tol,
                      {**stats, "vertices": 1, "facets": 1, "found": 1,
                       "total_s": time.perf_counter() - t0})
 
@@ -203,26 +206,75 @@ def pareto_front(product: ProductMDP, objectives: list[frozenset[int]], *,
     while True:
         run(W, offs, add)
         th = time.perf_counter()
-        pts = np.asarray(vals)
-        lo = np.minimum(lo, pts.min(axis=0) - 1.0)
-        keep = np.flatnonzero(nondominated(pts))
-        hull = inner_hull(pts[keep], lo)
+        lo = np.minimum(lo, store.values.min(axis=0) - 1.0)
+        store.keep(nondominated(store.values))
+        hull = inner_hull(store.values, lo)
+        store.keep(hull.vertex_mask)  # a point inside the hull never becomes a vertex
         stats["hull_s"] += time.perf_counter() - th
         best = np.array([optimum.get(_key(n), np.inf) for n in hull.normals])
         todo = ~np.isfinite(best)
+        stats.setdefault("history", []).append(
+            {"points": store.size, "facets": int(best.size), "unsolved": int(todo.sum()),
+             "s": round(time.perf_counter() - t0, 3)})
+        if progress is not None:
+            progress(stats["history"][-1])
         if not todo.any() or not add:
             # every facet's normal is solved (a gap above the threshold would mean a stall:
             # the optimum was not a new point; it is reported, not hidden)
             break
-        if stats["rounds"] >= max_rounds or len(vals) >= max_vertices:
+        if stats["rounds"] >= max_rounds or store.size >= max_vertices:
             add = False  # one last round only to measure the gap
         W, offs = hull.normals[todo], hull.offsets[todo]
     gaps = best - hull.offsets
     gap = float(max(gaps.max(initial=0.0), 0.0))
-    sel = keep[hull.vertex_mask]
-    sel = sel[np.lexsort(pts[sel].T[::-1])[::-1]]
+    sel = np.lexsort(store.values.T[::-1])[::-1]
     stats.update({"vertices": int(sel.size), "facets": int(hull.normals.shape[0]),
-                  "found": len(vals), "total_s": time.perf_counter() - t0})
-    return Front(list(objectives), pts[sel], np.asarray(outs)[sel], np.asarray(pols)[sel],
-                 np.asarray(certs)[sel], hull.normals, hull.offsets, gap, gap <= tol, tol,
-                 stats)
+                  "found": store.found, "total_s": time.perf_counter() - t0})
+    return Front(list(objectives), store.values[sel], store.outcomes[sel],
+                 store.actions[sel], store.weights[sel], hull.normals, hull.offsets, gap,
+                 gap <= tol, tol, stats)
+
+
+class _Store:
+    """The points found so far with their outcomes, policies (local actions) and weights."""
+
+    def __init__(self, product: ProductMDP) -> None:
+        self.product = product
+        self.values = np.zeros((0, 0))
+        self.outcomes = np.zeros((0, product.n_nodes))
+        counts = np.diff(product.row_starts)
+        self.dtype = np.int8 if counts.max(initial=1) < 2**7 else np.int16 \
+            if counts.max(initial=1) < 2**15 else np.int32
+        self.actions = np.zeros((0, product.n_states), dtype=self.dtype)
+        self.weights = np.zeros((0, 0))
+        self.seen: set[bytes] = set()
+        self.found = 0
+
+    @property
+    def size(self) -> int:
+        return int(self.values.shape[0])
+
+    def add(self, res, cols: np.ndarray) -> None:
+        """Add the optima of the given weight columns that are new points."""
+        fresh = []
+        for i in cols.tolist():
+            key = np.round(res.values[i], DIGITS).tobytes()
+            if key not in self.seen:
+                self.seen.add(key)
+                fresh.append(i)
+        if not fresh:
+            return
+        idx = np.array(fresh)
+        rows = res.policies[res.policy_index[idx]].astype(np.int64)
+        local = np.where(rows >= 0, rows - self.product.row_starts[:-1], -1).astype(self.dtype)
+        v = res.values[idx]
+        self.values = v if self.size == 0 else np.vstack([self.values, v])
+        self.outcomes = np.vstack([self.outcomes, res.outcomes[idx]])
+        self.actions = np.vstack([self.actions, local])
+        w = res.certificates[idx]
+        self.weights = w if self.weights.size == 0 else np.vstack([self.weights, w])
+        self.found += idx.size
+
+    def keep(self, mask: np.ndarray) -> None:
+        self.values, self.outcomes = self.values[mask], self.outcomes[mask]
+        self.actions, self.weights = self.actions[mask], self.weights[mask]

@@ -46,7 +46,7 @@ def test_front_equals_brute_force_hull(seed, cyclic, order):
         assert (front.values @ n).max() == pytest.approx(b, abs=1e-9)
     # each vertex's policy has exactly the vertex's values; outcomes are distributions
     for i in range(front.n_vertices):
-        assert np.allclose(policy_value(product, objectives, front.policies[i]),
+        assert np.allclose(policy_value(product, objectives, front.policy_rows(product, i)),
                            front.values[i], atol=1e-9)
         assert front.outcomes[i].sum() == pytest.approx(1.0)
         assert (front.weights[i] > 0).all()

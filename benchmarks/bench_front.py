@@ -1,0 +1,135 @@
+"""The garden's exact Pareto front (Case 1 and Case 2; weak, strong, weak*) against Storm.
+
+For each case and order: prefc's exact front (vertices, facets, certified gap, time) and, in
+the same run, Storm's multi-objective Pareto query on the same product MDP (built from
+prefc's DRN export) at precision 1e-4: its under-approximation's vertex count and time.
+Storm runs in a child process with a time limit (``--storm-timeout``); a run that exceeds it
+is reported as "> limit". The ratio column is Storm's time over prefc's (a lower bound when
+Storm timed out). Target: prefc's exact front faster than Storm's approximate one.
+
+    python benchmarks/bench_front.py [--cases 1,2] [--orders weak,strong,weak*]
+                                     [--storm-timeout 600] [--epsilon E]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from prefc.front import pareto_front  # noqa: E402
+from prefc.objectives import objective_sets  # noqa: E402
+from prefc.pipeline import Options, compile_file  # noqa: E402
+from prefc.product import build_product  # noqa: E402
+from prefc.solver import make_plan  # noqa: E402
+
+GARDEN = ROOT / "examples" / "garden.pref"
+PRECISION = "1/10000"
+
+
+def storm_child(drn: str, k: int) -> None:
+    """Run in a child process: build the DRN model, query the Pareto front, print JSON."""
+    import stormpy
+
+    t0 = time.perf_counter()
+    model = stormpy.build_model_from_drn(drn)
+    t1 = time.perf_counter()
+    prop = "multi(" + ", ".join(f'Pmax=? [F "Z{i + 1}"]' for i in range(k)) + ")"
+    formula = stormpy.parse_properties(prop)[0]
+    env = stormpy.Environment()
+    env.modelchecker().multi().precision = stormpy.Rational(PRECISION)
+    result = stormpy.model_checking(model, formula, environment=env)
+    t2 = time.perf_counter()
+    vertices = result.get_under_approximation().vertices
+    print(json.dumps({"build_s": t1 - t0, "check_s": t2 - t1, "vertices": len(vertices)}))
+
+
+def storm_available() -> bool:
+    try:
+        import stormpy  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def run_storm(product, pdfa, mdp, order: str, k: int, timeout: float) -> dict:
+    from prefc.backends.drn import product_to_drn
+
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "garden.drn"
+        t = time.perf_counter()
+        path.write_text(product_to_drn(product, pdfa, order, mdp=mdp), encoding="utf-8")
+        export = time.perf_counter() - t
+        try:
+            out = subprocess.run([sys.executable, __file__, "--storm-child", str(path), str(k)],
+                                 capture_output=True, text=True, timeout=timeout, check=False)
+        except subprocess.TimeoutExpired:
+            return {"timeout": timeout, "export_s": export}
+    if out.returncode != 0:
+        return {"error": (out.stderr.strip().splitlines() or ["failed"])[-1]}
+    return {**json.loads(out.stdout.strip().splitlines()[-1]), "export_s": export}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--cases", default="1,2")
+    ap.add_argument("--orders", default="weak,strong,weak*")
+    ap.add_argument("--storm-timeout", type=float, default=600.0)
+    ap.add_argument("--epsilon", type=float, default=None, help="prefc: stop within E")
+    ap.add_argument("--no-storm", action="store_true")
+    ap.add_argument("--storm-child", nargs=2, help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    if args.storm_child:
+        storm_child(args.storm_child[0], int(args.storm_child[1]))
+        return
+    drn_ok = (ROOT / "prefc" / "backends" / "drn.py").exists()
+    use_storm = not args.no_storm and storm_available() and drn_ok
+    if not use_storm:
+        why = ("--no-storm" if args.no_storm else "stormpy is not installed"
+               if not storm_available() else "prefc/backends/drn.py is missing")
+        print(f"note: the Storm column is skipped ({why})")
+    header = (f"{'case':<6} {'order':<7} {'k':>2} {'vertices':>8} {'facets':>7} {'gap':>9} "
+              f"{'rounds':>6} {'sums':>6} {'prefc s':>8} | {'Storm pts':>9} {'Storm s':>9} "
+              f"{'ratio':>7}")
+    print(header)
+    print("-" * len(header))
+    for case in args.cases.split(","):
+        slip = "true" if case.strip() == "2" else "false"
+        compiled = compile_file(GARDEN, Options(overrides={"slip": slip}))
+        product = build_product(compiled.mdp, compiled.pdfa)
+        plan = make_plan(product)
+        for order in args.orders.split(","):
+            objectives = objective_sets(product.n_nodes, product.node_edges, order)
+            t = time.perf_counter()
+            front = pareto_front(product, objectives, plan=plan, epsilon=args.epsilon)
+            mine = time.perf_counter() - t
+            line = (f"{case:<6} {order:<7} {len(objectives):>2} {front.n_vertices:>8} "
+                    f"{front.normals.shape[0]:>7} {front.gap:>9.1e} {front.stats['rounds']:>6} "
+                    f"{front.stats['weights_solved']:>6} {mine:>8.2f} | ")
+            if use_storm:
+                s = run_storm(product, compiled.pdfa, compiled.mdp, order, len(objectives),
+                              args.storm_timeout)
+                if "timeout" in s:
+                    line += (f"{'-':>9} {'> ' + format(s['timeout'], '.0f'):>9} "
+                             f"{'> ' + format(s['timeout'] / mine, '.1f'):>7}")
+                elif "error" in s:
+                    line += f"error: {s['error'][:60]}"
+                else:
+                    total = s["build_s"] + s["check_s"]
+                    line += f"{s['vertices']:>9} {total:>9.2f} {total / mine:>7.1f}"
+            else:
+                line += "(skipped)"
+            print(line, flush=True)
+    print(f"\nprefc: exact front (certified to 1e-9 unless --epsilon); Storm: Pareto query, "
+          f"precision {PRECISION}, time = DRN parse/build + model checking (export excluded)")
+
+
+if __name__ == "__main__":
+    main()
