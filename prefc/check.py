@@ -7,6 +7,7 @@ checked by prefc.mdp; checks that need automata (equal languages, coverage) by p
 
 from __future__ import annotations
 
+import re
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -57,6 +58,43 @@ class CheckedSpec:
 
     def option(self, key: str, default: object) -> object:
         return self.options[key][0] if key in self.options else default
+
+
+RESERVED_NAMES = frozenset({"F", "G", "X", "WX", "true", "false", "last"})
+_STACKED = re.compile(r"(?:WX|[FGX]){2,}")
+
+
+def is_reserved(name: str) -> bool:
+    """LTLf operators (F, G, X, WX and stacks like GF) and the constants read as keywords
+    wherever an expression is parsed, so they cannot name anything."""
+    return name in RESERVED_NAMES or _STACKED.fullmatch(name) is not None
+
+
+def _check_reserved(items: Sequence[ast.Item], reporter: Reporter) -> None:
+    def idents(item: ast.Item):
+        name = _declared_name(item)
+        if name is not None:
+            yield name, _kind(item)
+        if isinstance(item, ast.DefDecl):
+            yield from ((p, "macro parameter") for p in item.params)
+        elif isinstance(item, ast.MdpBlock):
+            for inner in item.items:
+                yield from idents(inner)
+        elif isinstance(item, ast.Module):
+            yield item.name, "module"
+            yield from ((v.name, "variable") for v in item.variables)
+        elif isinstance(item, ast.StateDecl):
+            yield item.name, "state"
+
+    for item in items:
+        for ident, kind in idents(item):
+            if is_reserved(ident.name):
+                what = ("a keyword" if ident.name in ("true", "false", "last")
+                        else "an LTLf operator")
+                reporter.error("E0214", f"`{ident.name}` is {what} and cannot name a {kind}",
+                               ident.span, help=f"rename it, e.g. `{ident.name.lower()}_`"
+                               if ident.name not in ("true", "false", "last")
+                               else f"rename it, e.g. `is_{ident.name}`")
 
 
 class _Scope:
@@ -208,6 +246,7 @@ _LTLF_BINARY = {"&": "and", "|": "or", "->": "implies", "<->": "iff", "U": "U", 
 def check(items: list[ast.Item]) -> CheckedSpec:
     """Resolve names and check the preference part; raises PrefcError on errors."""
     reporter = Reporter()
+    _check_reserved(items, reporter)
     scope = _Scope(items, reporter)
     builder = _LtlfBuilder(scope, reporter)
 

@@ -48,6 +48,12 @@ CATALOGUE: dict[str, tuple[str, str]] = {
     "E0211": ("constant has no value", "Give it a value in the spec or with -D NAME=VALUE."),
     "E0212": ("bad -D override", "Overrides are NAME=VALUE for a declared constant."),
     "E0213": ("name used as the wrong kind", "E.g. a goal used where a prop is expected."),
+    "E0214": (
+        "reserved name",
+        "F, G, X, WX (and stacks of them like GF) are LTLf operators and true, false, last "
+        "constants wherever an expression is read; they cannot name a prop, goal, constant, "
+        "variable, module or state.",
+    ),
     "E0301": ("strict preference inside a cycle", "`a > b` while the closure gives b >= a."),
     "E0302": ("asserted incomparability contradicted", "`a <> b` while the closure orders them."),
     "E0303": (

@@ -46,6 +46,12 @@ _PRETTY = {
 }
 
 
+_OPERATOR_NAMES = {"EVENTUALLY": "the LTLf operator `eventually`",
+                   "ALWAYS": "the LTLf operator `always`", "NEXT": "the LTLf operator `next`",
+                   "WEAK_NEXT": "the LTLf operator `weak next`",
+                   "STACKED": "a stack of LTLf operators"}
+
+
 class DepthError(Exception):
     def __init__(self, start: int, end: int):
         self.start, self.end = start, end
@@ -377,21 +383,31 @@ def _syntax_diagnostic(source: SourceFile, exc: UnexpectedInput, offset: int, en
     if isinstance(exc, UnexpectedCharacters):
         pos = exc.pos_in_stream + offset
         char = source.text[pos] if pos < len(source.text) else ""
+        help = "remove it, or check the operator spelling"
+        if char.isalnum() and not char.isascii():
+            help = "names are ASCII letters, digits and `_` (as in PRISM and ltlf2dfa)"
         return Diagnostic.error(
             "E0101",
             f"unexpected character {char!r}",
             Span(source, pos, pos + 1),
-            help="remove it, or check the operator spelling",
+            help=help,
         )
     if isinstance(exc, UnexpectedToken) and exc.token.type != "$END":
         tok = exc.token
         start = tok.start_pos + offset if tok.start_pos is not None else end
         end = tok.end_pos + offset if tok.end_pos is not None else start
+        help = f"expected {_expected(exc)}"
+        history = [t for t in getattr(exc, "token_history", None) or [] if t is not None]
+        if history and getattr(history[-1], "type", None) in _OPERATOR_NAMES:
+            prev = history[-1]
+            help = (f"`{prev}` is {_OPERATOR_NAMES[prev.type]}, not a name "
+                    f"(F, G, X, WX and their stacks like GF are reserved); if `{prev}` is "
+                    f"meant as a variable or prop, rename it. Otherwise: {help}")
         return Diagnostic.error(
             "E0102",
             f"unexpected `{tok}`",
             Span(source, start, max(end, start + 1)),
-            help=f"expected {_expected(exc)}",
+            help=help,
         )
     last = len(source.text[:end].rstrip())  # just after the last visible character
     return Diagnostic.error(
