@@ -20,7 +20,7 @@ STDLIB_PREFIX = "std/"
 def read_source(path: str | Path, *, origin: Span | None = None) -> SourceFile:
     """Read a file as UTF-8, turning I/O problems into located diagnostics."""
     try:
-        return SourceFile.from_path(path)
+        source = SourceFile.from_path(path)
     except UnicodeDecodeError as exc:
         raise PrefcError([Diagnostic.error(
             "E0002", f"{path} is not valid UTF-8 (byte {exc.start})", origin,
@@ -28,6 +28,9 @@ def read_source(path: str | Path, *, origin: Span | None = None) -> SourceFile:
     except OSError as exc:
         raise PrefcError([Diagnostic.error(
             "E0001", f"cannot read {path}: {exc.strerror or exc}", origin)]) from None
+    if source.text.startswith("\ufeff"):  # a UTF-8 byte order mark (Windows editors)
+        source = SourceFile(source.path, source.text[1:])
+    return source
 
 
 def _stdlib_source(name: str, origin: Span) -> SourceFile:
@@ -51,9 +54,10 @@ def load_items(source: SourceFile) -> list[ast.Item]:
     items: list[ast.Item] = []
     done: set[str] = set()
 
-    def visit(src: SourceFile, stack: tuple[str, ...]) -> None:
+    def visit(src: SourceFile, stack: tuple[tuple[str, str], ...]) -> None:
         key = _key(src.path)
         done.add(key)
+        here = (*stack, (key, src.path))
         spec = parse(src)
         for item in spec.items:
             if not isinstance(item, ast.Import):
@@ -64,13 +68,17 @@ def load_items(source: SourceFile) -> list[ast.Item]:
                 reporter.diagnostics.extend(exc.diagnostics)
                 continue
             dep_key = _key(dep.path)
-            if dep_key in stack or dep_key == key:
-                reporter.error("E0206", f"import cycle: `{item.path}` imports this file again",
-                               item.path_span)
+            keys = [k for k, _ in here]
+            if dep_key in keys:
+                cycle = [p for _, p in here[keys.index(dep_key):]]
+                chain = " → ".join(f"`{p}`" for p in [*cycle, cycle[0]])
+                reporter.error("E0206", f"import cycle: {chain}", item.path_span,
+                               help="move what the files share into a file that imports "
+                                    "neither")
                 continue
             if dep_key not in done:
                 try:
-                    visit(dep, (*stack, key))
+                    visit(dep, here)
                 except PrefcError as exc:
                     reporter.diagnostics.extend(exc.diagnostics)
         items.extend(i for i in spec.items if not isinstance(i, ast.Import))
@@ -91,6 +99,11 @@ def _resolve(item: ast.Import, importer: SourceFile) -> SourceFile:
         return _stdlib_source(item.path, item.path_span)
     base = Path(".") if importer.path.startswith("<stdlib>") else Path(importer.path).parent
     target = base / item.path
+    if target.is_dir():
+        raise PrefcError([Diagnostic.error(
+            "E0205", f"`{item.path}` is a directory, not a spec file ({target})",
+            item.path_span, help="import a .pref file inside it, e.g. "
+                                 f"`import \"{item.path.rstrip('/')}/name.pref\";`")])
     if not target.is_file():
         raise PrefcError([Diagnostic.error(
             "E0205", f"cannot find `{item.path}` (looked for {target})", item.path_span,

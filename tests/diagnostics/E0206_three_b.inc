@@ -1,0 +1,2 @@
+import "E0206_three_c.inc";
+prop b;

@@ -1,0 +1,2 @@
+import "E0206_import_cycle_three.pref";
+prop c;
