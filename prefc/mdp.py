@@ -31,6 +31,7 @@ from prefc import ast
 from prefc.diagnostics import Diagnostic, Label, PrefcError, Reporter
 from prefc.explicit import ExplicitMDP, Letter, letter_sort_key
 from prefc.mdp_expr import (
+    INT_LIMIT,
     CExpr,
     ConstSym,
     Env,
@@ -127,7 +128,15 @@ class _Consts(Mapping[str, ConstSym]):
         self.active.add(name)
         if name in self.overrides:
             parsed = _parse_const_text(self.overrides[name], type_)
-            if parsed is None:
+            if type_ == "int" and parsed is not None and abs(int(parsed)) > INT_LIMIT:
+                self.reporter.error(
+                    "E0212",
+                    f"-D {name}={self.overrides[name]}: the value is too large for a 64-bit "
+                    "integer",
+                    decl.name.span,
+                )
+                parsed = 0
+            elif parsed is None:
                 self.reporter.error(
                     "E0212",
                     f"-D {name}={self.overrides[name]}: `{name}` is {_article(type_)} constant",
@@ -516,7 +525,7 @@ def _compile_command(
             updates.append(_Update(vi, value, asg))
         branches.append(_Branch(prob, br.kind == "end", updates, br))
     probs = [b.prob for b in branches if b.prob is not None]
-    if several and len(probs) == len(branches) and all(p.is_const for p in probs):
+    if len(probs) == len(branches) and all(p.is_const for p in probs):
         total = sum((Fraction(p.const) for p in probs), Fraction(0))  # type: ignore[arg-type]
         if abs(float(total) - 1.0) > PROB_TOLERANCE:
             reporter.error(

@@ -22,6 +22,7 @@ from prefc.source import Span
 
 Value = int | Fraction | bool
 NUMERIC = ("int", "double")
+INT_LIMIT = 1 << 62  # integer constants beyond this cannot be explored (int64 codes)
 BUILTINS = ("min", "max", "floor", "ceil", "mod", "pow", "abs")
 
 
@@ -157,8 +158,22 @@ class Scope:
         return c
 
     # ---- the compiler proper ----
+    def _int_ok(self, value: Value, type_: str, span: Span) -> bool:
+        """Integers are 64-bit in the explorer: report a constant that does not fit."""
+        if type_ == "int" and not -INT_LIMIT <= int(value) <= INT_LIMIT:
+            self.reporter.error(
+                "E0509",
+                f"the integer {value} is too large (prefc's integers are 64-bit, at most "
+                f"2^62 in magnitude)",
+                span,
+            )
+            return False
+        return True
+
     def _compile(self, e: ast.Expr) -> CExpr:
         if isinstance(e, ast.IntLit):
+            if not self._int_ok(e.value, "int", e.span):
+                return _err(e.span)
             return const_expr(e.value, "int", e.span)
         if isinstance(e, ast.RealLit):
             return const_expr(Fraction(e.text), "double", e.span)
@@ -211,6 +226,8 @@ class Scope:
             return CExpr("int", lambda env: env.cols[name], lambda vals: int(vals[name]), e.span)
         if name in self.consts:
             sym = self.consts[name]
+            if not self._int_ok(sym.value, sym.type, e.span):
+                return _err(e.span)
             return const_expr(sym.value, sym.type, e.span)
         if name in self.formulas or (name in self.props and self.props[name] is not None):
             return self._formula(e, name)
@@ -270,6 +287,8 @@ class Scope:
             value = c.exact({})
         except EvalError as exc:
             self.reporter.error("E0509", exc.message, exc.span)
+            return _err(c.span)
+        if not self._int_ok(value, c.type, c.span):
             return _err(c.span)
         return const_expr(value, c.type, c.span)
 

@@ -269,6 +269,39 @@ mdp {
   }
 }
 """, {}),
+    ('E0502', 'single_branch_sum', 4, 5, """\
+mdp {
+  module m {
+    x : [0..3] init 0;
+    [a] true -> 0.5:(x'=1);
+  }
+}
+""", {}),
+    ('E0502', 'unused_env_command_sum', 5, 5, """\
+mdp {
+  module m {
+    x : [0..3] init 0;
+    [a] true -> end;
+    [] true -> 0.5:true;
+  }
+}
+""", {}),
+    ('E0509', 'int_literal_overflow', 3, 13, """\
+mdp {
+  module m {
+    x : [0..99999999999999999999] init 0;
+    [a] true -> end;
+  }
+}
+""", {}),
+    ('E0509', 'pow_overflow', 3, 21, """\
+mdp {
+  module m {
+    x : [0..2] init pow(2, 100);
+    [a] true -> end;
+  }
+}
+""", {}),
 ]
 
 
