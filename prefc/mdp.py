@@ -386,7 +386,11 @@ def _compile_model(
 
     prop_exprs = {k: v.expr for k, v in props_d.items()}
     scope = Scope(
-        reporter, consts, {v.name: VarSym(v.name, v.type) for v in variables}, formulas, prop_exprs
+        reporter,
+        consts,
+        {v.name: VarSym(v.name, v.type, v.lo, v.hi) for v in variables},
+        formulas,
+        prop_exprs,
     )
     actions: list[str] = []
     for mod in modules_ast:
@@ -398,6 +402,14 @@ def _compile_model(
                 )
             elif cmd.action is not None and cmd.action.name not in actions:
                 actions.append(cmd.action.name)
+    if not any(mod.commands for mod in modules_ast):
+        reporter.error(
+            "E0514",
+            "the mdp block has no commands: no state could move or end",
+            modules_ast[0].name.span,
+            help="add guarded commands to a module, e.g. `[stop] true -> end;`",
+        )
+        return None, consts, None
     implicit_step = not actions
     if implicit_step:
         actions.append(STEP_ACTION)
@@ -641,6 +653,23 @@ class _Explorer:
             parts.append(f"{v.name}={('true' if x else 'false') if v.type == 'bool' else x}")
         return "(" + ", ".join(parts) + ")"
 
+    def eval(self, c: CExpr, env: Env, need: np.ndarray | None = None):
+        """``c`` on every state of ``env``, and the mask of the states where its evaluation
+        failed (None if nowhere); failures where ``need`` holds are reported (E0509)."""
+        if not c.risky:
+            return c.full(env), None
+        env.need, env.errs = need, []
+        try:
+            value = c.full(env)
+        finally:
+            env.need = None
+        failed = None
+        for span, message, help_, bad in env.errs:
+            self.report("E0509", message, span, env, int(np.argmax(bad)), help=help_)
+            failed = bad if failed is None else failed | bad
+        env.errs = []
+        return value, failed
+
     def report(self, code: str, message: str, span: Span, env: Env, j: int, **kw) -> None:
         key = (code, span.start)
         self.found = True
@@ -660,7 +689,10 @@ class _Explorer:
             if br.prob is None:
                 P[k] = 1.0
             else:
-                p = br.prob.full(env).astype(np.float64, copy=False)
+                p, failed = self.eval(br.prob, env)
+                p = p.astype(np.float64, copy=False)
+                if failed is not None:
+                    p = np.where(failed, 0.0, p)
                 P[k] = p
                 if br.prob.type != "error":
                     self._check_prob(br, p, env, cmd.module)
@@ -669,8 +701,11 @@ class _Explorer:
                 continue
             for up in br.updates:
                 var = self.m.variables[up.var]
-                new = up.value.full(env).astype(np.int64, copy=False)
-                bad = ((new < var.lo) | (new > var.hi)) & (P[k] > 0)
+                used = P[k] > 0
+                new, failed = self.eval(up.value, env, used)
+                new = new.astype(np.int64, copy=False)
+                bad = (new < var.lo) | (new > var.hi)
+                bad &= used if failed is None else used & ~failed
                 if bad.any():
                     j = int(np.argmax(bad))
                     shown = format_value(int(new[j]), var.type)
@@ -737,12 +772,20 @@ class _Explorer:
         if self.dens[mod] > 10**9:
             self.exact_ok = False
 
+    def _guard(self, cmd: _Command, env: Env, active: np.ndarray) -> np.ndarray:
+        """Where ``cmd`` is enabled among the active states (its guard needed only there)."""
+        if cmd.guard.type == "error":
+            return active & False
+        g, failed = self.eval(cmd.guard, env, active)
+        g = g & active
+        return g if failed is None else g & ~failed
+
     # -- a module's `[]` step on every active state
     def env_slots(self, mod: _Module, env: Env, active: np.ndarray, codes: np.ndarray) -> _Slots:
         n = env.n
         if not mod.env:
             return _Slots(np.ones((1, n)), np.zeros((1, n), np.int64), np.zeros((1, n), bool))
-        guards = [c.guard.full(env) & active for c in mod.env]
+        guards = [self._guard(c, env, active) for c in mod.env]
         count = np.sum(guards, axis=0)
         over = count > 1
         if over.any():
@@ -780,7 +823,8 @@ class _Explorer:
         terminating = np.zeros(n, dtype=bool)
         for t in m.terminate:
             if t.type != "error":
-                terminating |= t.full(env)
+                value, failed = self.eval(t, env)
+                terminating |= value if failed is None else value & ~failed
         active = ~terminating
         # `[]` steps of every module that does not synchronise on every action (computed
         # eagerly, so overlapping `[]` commands are reported wherever they are reachable)
@@ -801,7 +845,7 @@ class _Explorer:
             for mi in sync_mods:
                 lst = []
                 for c in m.modules[mi].sync[ai]:
-                    g = c.guard.full(env) & active if c.guard.type != "error" else active & False
+                    g = self._guard(c, env, active)
                     lst.append(c)
                     per_cmd[id(c)] = (g, np.flatnonzero(g), None)
                 cmd_lists.append(lst)
@@ -1029,7 +1073,7 @@ def _assemble(model: _Model, ex: _Explorer, res: dict) -> ExplicitMDP:
     for i, a in enumerate(atoms):
         c = model.props[a]
         if c is not None and c.type != "error":
-            truth[:n_known, i] = c.full(env)
+            truth[:n_known, i] = ex.eval(c, env)[0]
     letters, alphabet = _letters(truth, atoms, terminal)
     return ExplicitMDP(
         transitions=mat,
@@ -1379,6 +1423,7 @@ def build_mdp(
             )
             reporter.raise_if_errors()
         mdp = _assemble(model, ex, res)
+        reporter.raise_if_errors()  # evaluation errors in props
     if check_termination:
         for d in termination_diagnostics(mdp):
             reporter.add(d)

@@ -5,6 +5,14 @@ closure ``vec(env)`` evaluating it on every state of a block of states at once, 
 ``exact(vals)`` evaluating it on one state with exact arithmetic (ints, Fractions, bools) —
 used to fold constants and to recover exact probabilities. Type errors are reported with
 their location and yield an ``error`` expression that silences follow-on errors.
+
+Evaluation errors (division or `mod` by zero, 64-bit integer overflow) are found per state:
+every expression carries an interval of its possible values, computed from the variables'
+ranges, and only an operation whose operands may be 0 / may overflow gets a runtime check
+(``CExpr.risky``). A check records the states where it fails in ``Env.errs``, restricted to
+``Env.need``: the states where the value is used. `&`, `|`, `->` and `? :` narrow ``need``
+for the operand they may skip, so `x != 0 & y/x > 1` is fine at x = 0, as in PRISM. Values
+are still computed on the whole block (vectorised); only the reporting is restricted.
 """
 
 from __future__ import annotations
@@ -23,6 +31,16 @@ from prefc.source import Span
 Value = int | Fraction | bool
 NUMERIC = ("int", "double")
 INT_LIMIT = 1 << 62  # integer constants beyond this cannot be explored (int64 codes)
+I64_MIN, I64_MAX = -(1 << 63), (1 << 63) - 1
+INF = math.inf
+DIV_HELP = (
+    "guard it, e.g. `x != 0 & y/x > 1` or `x = 0 ? 0 : y/x`: `&`, `|`, `=>` and `? :` "
+    "evaluate an operand only in the states where it is needed"
+)
+OVERFLOW_HELP = (
+    "prefc's integers are 64-bit (magnitude below 2^63, about 9.2e18); bound the operands, "
+    "e.g. with min(...), or compute with doubles"
+)
 BUILTINS = ("min", "max", "floor", "ceil", "mod", "pow", "abs")
 
 
@@ -41,10 +59,32 @@ class Env:
     n: int
     cols: dict[str, np.ndarray]
     cache: dict[object, np.ndarray] = field(default_factory=dict)
+    need: object = None  # bool mask of the states whose value is used (None: all)
+    errs: list[tuple[Span, str, str, np.ndarray]] = field(default_factory=list)
 
     def take(self, idx: np.ndarray) -> Env:
         """The sub-block of the states at positions ``idx``."""
         return Env(int(idx.shape[0]), {k: v[idx] for k, v in self.cols.items()})
+
+    def flag(self, span: Span, message: str, help: str, bad: object) -> None:
+        """Record an evaluation error at the states ``bad`` (where the value is needed)."""
+        if np.ndim(bad) == 0:
+            if not bad:
+                return
+            bad = np.ones(self.n, dtype=bool)
+        if self.need is not None:
+            bad = np.logical_and(bad, self.need)
+        if bad.any():  # type: ignore[union-attr]
+            self.errs.append((span, message, help, np.broadcast_to(bad, (self.n,))))
+
+    def narrowed(self, mask: object, c: CExpr) -> object:
+        """``c`` evaluated with its errors reported only where ``mask`` (and ``need``) hold."""
+        old = self.need
+        self.need = mask if old is None else np.logical_and(old, mask)
+        try:
+            return c.vec(self)
+        finally:
+            self.need = old
 
 
 Vec = Callable[[Env], object]
@@ -59,6 +99,9 @@ class CExpr:
     span: Span
     const: Value | None = None
     is_const: bool = False
+    lo: float = -INF  # bounds of the value (numbers; ints exact)
+    hi: float = INF
+    risky: bool = False  # evaluation may record an error (division by 0, overflow)
 
     def full(self, env: Env) -> np.ndarray:
         """The value on every state of ``env`` as an array of length ``env.n``."""
@@ -81,7 +124,8 @@ def const_expr(value: Value, type_: str, span: Span) -> CExpr:
         v = np.int64(int(value))
     else:
         v = float(value)
-    return CExpr(type_, lambda env: v, lambda vals: value, span, value, True)
+    lo = hi = (int(value) if type_ == "int" else float(value)) if type_ != "bool" else 0
+    return CExpr(type_, lambda env: v, lambda vals: value, span, value, True, lo, hi)
 
 
 def to_exact(value: Value, type_: str) -> Value:
@@ -104,6 +148,8 @@ def format_value(value: Value, type_: str) -> str:
 class VarSym:
     name: str
     type: str  # "int" | "bool"
+    lo: float = -INF
+    hi: float = INF
 
 
 @dataclass(frozen=True)
@@ -223,7 +269,14 @@ class Scope:
                     return got
 
                 return CExpr("bool", vec_b, lambda vals: bool(vals[name]), e.span)
-            return CExpr("int", lambda env: env.cols[name], lambda vals: int(vals[name]), e.span)
+            return CExpr(
+                "int",
+                lambda env: env.cols[name],
+                lambda vals: int(vals[name]),
+                e.span,
+                lo=var.lo,
+                hi=var.hi,
+            )
         if name in self.consts:
             sym = self.consts[name]
             if not self._int_ok(sym.value, sym.type, e.span):
@@ -271,6 +324,24 @@ class Scope:
         if body.is_const:
             return const_expr(body.const, body.type, e.span)  # type: ignore[arg-type]
         key = ("f", name)
+        if body.risky:  # cache the value with its errors on the whole block
+
+            def vec_r(env: Env) -> object:
+                got = env.cache.get(key)
+                if got is None:
+                    need, errs = env.need, env.errs
+                    env.need, env.errs = None, []
+                    try:
+                        got = (body.vec(env), env.errs)  # type: ignore[assignment]
+                    finally:
+                        env.need, env.errs = need, errs
+                    env.cache[key] = got  # type: ignore[assignment]
+                value, found = got  # type: ignore[misc]
+                for span, message, help_, bad in found:
+                    env.flag(span, message, help_, bad)
+                return value
+
+            return CExpr(body.type, vec_r, body.exact, e.span, lo=body.lo, hi=body.hi, risky=True)
 
         def vec(env: Env) -> object:
             got = env.cache.get(key)
@@ -279,7 +350,7 @@ class Scope:
                 env.cache[key] = got  # type: ignore[assignment]
             return got
 
-        return CExpr(body.type, vec, body.exact, e.span)
+        return CExpr(body.type, vec, body.exact, e.span, lo=body.lo, hi=body.hi)
 
     def _fold(self, c: CExpr) -> CExpr:
         """Evaluate a constant expression now (exactly), reporting evaluation errors."""
@@ -292,8 +363,20 @@ class Scope:
             return _err(c.span)
         return const_expr(value, c.type, c.span)
 
-    def _mk(self, type_: str, vec: Vec, exact: Exact, span: Span, *parts: CExpr) -> CExpr:
-        c = CExpr(type_, vec, exact, span)
+    def _mk(
+        self,
+        type_: str,
+        vec: Vec,
+        exact: Exact,
+        span: Span,
+        *parts: CExpr,
+        lo: float = -INF,
+        hi: float = INF,
+        risky: bool = False,
+    ) -> CExpr:
+        if type_ == "int":  # a checked result is within int64; keep the bounds finite-ish
+            lo, hi = max(lo, I64_MIN), min(hi, I64_MAX)
+        c = CExpr(type_, vec, exact, span, lo=lo, hi=hi, risky=risky or any(p.risky for p in parts))
         if all(p.is_const for p in parts):
             return self._fold(c)
         return c
@@ -314,7 +397,20 @@ class Scope:
             )
         if a.type not in NUMERIC:
             return self._mismatch(e, f"`-` needs a number, found {_kind(a.type)}")
-        return self._mk(a.type, lambda env: -a.vec(env), lambda v: -a.exact(v), e.span, a)
+        lo, hi = -a.hi, -a.lo
+        if a.type == "int" and not _fits(lo, hi):
+
+            def vec_neg(env: Env) -> object:
+                x = a.vec(env)
+                env.flag(e.span, _OVERFLOW.format("-"), OVERFLOW_HELP, np.equal(x, I64_MIN))
+                with np.errstate(all="ignore"):
+                    return -x
+
+            return self._mk(a.type, vec_neg, lambda v: -a.exact(v), e.span, a, lo=lo, hi=hi,
+                            risky=True)
+        return self._mk(
+            a.type, lambda env: -a.vec(env), lambda v: -a.exact(v), e.span, a, lo=lo, hi=hi
+        )
 
     def _binary(self, e: ast.Binary) -> CExpr:
         a, b = self._compile(e.left), self._compile(e.right)
@@ -327,7 +423,12 @@ class Scope:
                     e, f"`{op}` needs numbers, found {_kind(a.type)} and {_kind(b.type)}"
                 )
             if op == "/":
-                return self._mk("double", _vdiv(a, b), _xdiv(a, b, e.span), e.span, a, b)
+                zero = b.lo <= 0 <= b.hi
+                lo, hi = (-INF, INF) if zero else _div_bounds(a, b)
+                return self._mk(
+                    "double", _vdiv(a, b, e.span, zero), _xdiv(a, b, e.span), e.span, a, b,
+                    lo=lo, hi=hi, risky=zero,
+                )
             t = "int" if a.type == b.type == "int" else "double"
             fn = {"+": np.add, "-": np.subtract, "*": np.multiply}[op]
             xf: Callable[[Value, Value], Value] = {
@@ -335,13 +436,25 @@ class Scope:
                 "-": lambda x, y: x - y,
                 "*": lambda x, y: x * y,
             }[op]
+            if op == "*":
+                corners = [_mul0(x, y) for x in (a.lo, a.hi) for y in (b.lo, b.hi)]
+                lo, hi = min(corners), max(corners)
+            elif op == "+":
+                lo, hi = a.lo + b.lo, a.hi + b.hi
+            else:
+                lo, hi = a.lo - b.hi, a.hi - b.lo
+            check = t == "int" and not _fits(lo, hi)
+            vec = _vchecked(op, a, b, e.span) if check else _vplain(fn, a, b)
             return self._mk(
                 t,
-                lambda env: fn(a.vec(env), b.vec(env)),
+                vec,
                 lambda v: xf(a.exact(v), b.exact(v)),
                 e.span,
                 a,
                 b,
+                lo=lo,
+                hi=hi,
+                risky=check,
             )
         if op in ast.COMPARISON_OPS:
             both_num = a.type in NUMERIC and b.type in NUMERIC
@@ -368,7 +481,7 @@ class Scope:
             }[op]
             return self._mk(
                 "bool",
-                lambda env: fn(a.vec(env), b.vec(env)),
+                _vplain(fn, a, b),
                 lambda v: xc(a.exact(v), b.exact(v)),
                 e.span,
                 a,
@@ -385,20 +498,23 @@ class Scope:
                 "->": lambda x, y: np.logical_or(np.logical_not(x), y),
                 "<->": np.equal,
             }[op]
-            xb: Callable[[bool, bool], bool] = {
-                "&": lambda x, y: x and y,
-                "|": lambda x, y: x or y,
-                "->": lambda x, y: (not x) or y,
-                "<->": lambda x, y: x == y,
+            xb: Exact = {  # short-circuiting, as the vector form's error reports
+                "&": lambda v: a.exact(v) and b.exact(v),
+                "|": lambda v: a.exact(v) or b.exact(v),
+                "->": lambda v: (not a.exact(v)) or b.exact(v),
+                "<->": lambda v: a.exact(v) == b.exact(v),
             }[op]
-            return self._mk(
-                "bool",
-                lambda env: vb(a.vec(env), b.vec(env)),
-                lambda v: xb(a.exact(v), b.exact(v)),
-                e.span,
-                a,
-                b,
-            )
+            vec = _vplain(vb, a, b)
+            if b.risky and op != "<->":  # the right operand matters only where ...
+                when: Callable[[object], object] = (
+                    np.logical_not if op == "|" else lambda x: x  # `|`: a is false
+                )
+
+                def vec(env: Env) -> object:
+                    x = a.vec(env)
+                    return vb(x, env.narrowed(when(x), b))
+
+            return self._mk("bool", vec, xb, e.span, a, b)
         return self._mismatch(e, f"operator `{op}` is not allowed in an MDP expression")
 
     def _ite(self, e: ast.Ite) -> CExpr:
@@ -428,8 +544,14 @@ class Scope:
             out = a.exact(v) if c.exact(v) else b.exact(v)
             return to_exact(out, t)
 
+        def vec(env: Env) -> object:
+            cond = c.vec(env)
+            x = env.narrowed(cond, a) if a.risky else a.vec(env)
+            y = env.narrowed(np.logical_not(cond), b) if b.risky else b.vec(env)
+            return np.where(cond, x, y)
+
         return self._mk(
-            t, lambda env: np.where(c.vec(env), a.vec(env), b.vec(env)), exact, e.span, c, a, b
+            t, vec, exact, e.span, c, a, b, lo=min(a.lo, b.lo), hi=max(a.hi, b.hi)
         )
 
     def _call(self, e: ast.Call) -> CExpr:
@@ -465,7 +587,13 @@ class Scope:
                 return out
 
             return self._mk(
-                t, vec_mm, lambda v: to_exact(pick(x.exact(v) for x in args), t), e.span, *args
+                t,
+                vec_mm,
+                lambda v: to_exact(pick(x.exact(v) for x in args), t),
+                e.span,
+                *args,
+                lo=pick(x.lo for x in args),
+                hi=pick(x.hi for x in args),
             )
         a = args[0]
         if name in ("floor", "ceil"):
@@ -473,16 +601,35 @@ class Scope:
             xr = math.floor if name == "floor" else math.ceil
             if a.type == "int":
                 return a
+            lo = xr(a.lo) if math.isfinite(a.lo) else a.lo
+            hi = xr(a.hi) if math.isfinite(a.hi) else a.hi
+            check = not _fits(lo, hi)
+
+            def vec_r(env: Env) -> object:
+                r = rnd(a.vec(env))
+                if check:
+                    with np.errstate(invalid="ignore"):
+                        env.flag(e.span, _OVERFLOW.format(name), OVERFLOW_HELP,
+                                 np.logical_not(np.abs(r) < 2.0**63))
+                return _to_int(r)
+
             return self._mk(
-                "int",
-                lambda env: _to_int(rnd(a.vec(env))),
-                lambda v: int(xr(a.exact(v))),
-                e.span,
-                a,
+                "int", vec_r, lambda v: int(xr(a.exact(v))), e.span, a, lo=lo, hi=hi, risky=check
             )
         if name == "abs":
+            lo = 0 if a.lo <= 0 <= a.hi else min(abs(a.lo), abs(a.hi))
+            hi = max(abs(a.lo), abs(a.hi))
+            check = a.type == "int" and not _fits(lo, hi)
+
+            def vec_abs(env: Env) -> object:
+                x = a.vec(env)
+                if check:
+                    env.flag(e.span, _OVERFLOW.format("abs"), OVERFLOW_HELP, np.equal(x, I64_MIN))
+                with np.errstate(all="ignore"):
+                    return np.abs(x)
+
             return self._mk(
-                a.type, lambda env: np.abs(a.vec(env)), lambda v: abs(a.exact(v)), e.span, a
+                a.type, vec_abs, lambda v: abs(a.exact(v)), e.span, a, lo=lo, hi=hi, risky=check
             )
         b = args[1]
         if name == "mod":
@@ -495,11 +642,18 @@ class Scope:
                     raise EvalError("`mod` by zero", e.span)
                 return a.exact(v) % d
 
-            def v_mod(env: Env) -> object:
-                with np.errstate(divide="ignore", invalid="ignore"):
-                    return np.mod(a.vec(env), b.vec(env))
+            zero = b.lo <= 0 <= b.hi
 
-            return self._mk("int", v_mod, x_mod, e.span, a, b)
+            def v_mod(env: Env) -> object:
+                d = b.vec(env)
+                if zero:
+                    env.flag(e.span, "`mod` by zero", DIV_HELP, np.equal(d, 0))
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    return np.mod(a.vec(env), d)
+
+            lo = min(0, b.lo + 1) if b.lo < 0 else 0
+            hi = max(0, b.hi - 1) if b.hi > 0 else 0
+            return self._mk("int", v_mod, x_mod, e.span, a, b, lo=lo, hi=hi, risky=zero)
         # pow
         t = "int" if all_int else "double"
 
@@ -513,12 +667,33 @@ class Scope:
                 raise EvalError("`pow` of 0 with a negative exponent", e.span)
             return to_exact(Fraction(base) ** int(ex), t)
 
-        def v_pow(env: Env) -> object:
-            with np.errstate(all="ignore"):
-                out = np.power(np.asarray(a.vec(env), dtype=np.float64), b.vec(env))
-            return _to_int(np.rint(out)) if t == "int" else out
+        if t == "double":
 
-        return self._mk(t, v_pow, x_pow, e.span, a, b)
+            def v_pow(env: Env) -> object:
+                with np.errstate(all="ignore"):
+                    return np.power(np.asarray(a.vec(env), dtype=np.float64), b.vec(env))
+
+            return self._mk(t, v_pow, x_pow, e.span, a, b)
+        negative = b.lo < 0
+        lo, hi = _pow_bounds(a, b)
+        check = not _fits(lo, hi)
+
+        def v_ipow(env: Env) -> object:
+            base, ex = a.vec(env), b.vec(env)
+            if negative:
+                neg = np.less(ex, 0)
+                env.flag(e.span, "`pow` of integers with a negative exponent",
+                         "use a double base, e.g. pow(1.0 * x, y)", neg)
+                ex = np.where(neg, 0, ex)
+            if check:
+                with np.errstate(all="ignore"):
+                    big = np.abs(np.power(np.asarray(base, dtype=np.float64), ex)) >= 2.0**63
+                env.flag(e.span, _OVERFLOW.format("pow"), OVERFLOW_HELP, big)
+                ex = np.where(big, 0, ex)
+            with np.errstate(all="ignore"):
+                return np.power(base, ex)
+
+        return self._mk(t, v_ipow, x_pow, e.span, a, b, lo=lo, hi=hi, risky=negative or check)
 
 
 def _to_int(x: object) -> object:
@@ -529,10 +704,80 @@ def _to_int(x: object) -> object:
         return np.asarray(x).astype(np.int64)
 
 
-def _vdiv(a: CExpr, b: CExpr) -> Vec:
+_OVERFLOW = "integer overflow: the result of `{}` exceeds the 64-bit range"
+
+
+def _fits(lo: float, hi: float) -> bool:
+    return lo >= I64_MIN and hi <= I64_MAX
+
+
+def _mul0(x: float, y: float) -> float:
+    """x * y for interval bounds, with 0 * inf = 0."""
+    return 0 if x == 0 or y == 0 else x * y
+
+
+def _div_bounds(a: CExpr, b: CExpr) -> tuple[float, float]:
+    """Bounds of a / b when b's interval excludes 0."""
+    if not all(math.isfinite(x) for x in (a.lo, a.hi, b.lo, b.hi)):
+        return -INF, INF
+    q = [x / y for x in (a.lo, a.hi) for y in (b.lo, b.hi)]
+    return min(q), max(q)
+
+
+def _pow_bounds(a: CExpr, b: CExpr) -> tuple[float, float]:
+    """Bounds of pow(a, b) on integers (exponents below 0 count as 0: they are errors)."""
+    top = max(abs(a.lo), abs(a.hi))
+    ex = max(b.hi, 0)
+    if not (math.isfinite(top) and math.isfinite(ex)):
+        return -INF, INF
+    if top <= 1:
+        bound: float = 1
+    elif ex * math.log2(top) > 64:
+        return -INF, INF
+    else:
+        bound = int(top) ** int(ex)
+    return (0 if a.lo >= 0 else -bound), bound
+
+
+def _vplain(fn: Callable[[object, object], object], a: CExpr, b: CExpr) -> Vec:
+    return lambda env: fn(a.vec(env), b.vec(env))
+
+
+def _vchecked(op: str, a: CExpr, b: CExpr, span: Span) -> Vec:
+    """Integer ``+ - *`` that records the states where int64 overflows."""
+
     def vec(env: Env) -> object:
+        x, y = a.vec(env), b.vec(env)
+        with np.errstate(all="ignore"):
+            if op == "+":
+                r = np.add(x, y)
+                bad = ((x ^ r) & (y ^ r)) < 0
+            elif op == "-":
+                r = np.subtract(x, y)
+                bad = ((x ^ y) & (x ^ r)) < 0
+            else:
+                r = np.multiply(x, y)
+                f = np.abs(np.multiply(np.asarray(x, dtype=np.float64), y))
+                bad = f >= 2.0**63
+                near = (f >= 2.0**62) & ~bad
+                if np.any(near):  # float rounding: decide these few exactly
+                    xs, ys = np.broadcast_arrays(x, y)
+                    bad = np.broadcast_to(bad, np.shape(near)).copy()
+                    exact = xs[near].astype(object) * ys[near].astype(object)
+                    bad[near] = ((exact > I64_MAX) | (exact < I64_MIN)).astype(bool)
+        env.flag(span, _OVERFLOW.format(op), OVERFLOW_HELP, bad)
+        return r
+
+    return vec
+
+
+def _vdiv(a: CExpr, b: CExpr, span: Span, zero: bool) -> Vec:
+    def vec(env: Env) -> object:
+        d = b.vec(env)
+        if zero:
+            env.flag(span, "division by zero", DIV_HELP, np.equal(d, 0))
         with np.errstate(divide="ignore", invalid="ignore"):
-            return np.true_divide(a.vec(env), b.vec(env))
+            return np.true_divide(a.vec(env), d)
 
     return vec
 
