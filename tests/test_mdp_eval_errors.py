@@ -64,13 +64,14 @@ def test_mod_by_zero_in_an_update() -> None:
     text = """\
 mdp {
   module m {
-    x : [0..3] init 2;
-    [a] true -> (x'=mod(x + 1, 3 - x));
-    [b] true -> end;
+    x : [0..3] init 0;
+    [a] x < 3 -> (x'=x+1);
+    [b] true -> (x'=mod(x, 3 - x));
+    [c] true -> end;
   }
 }
 """
-    d = _one(text, 4, 21, "(x=3)")
+    d = _one(text, 5, 21, "(x=3)")
     assert "`mod` by zero" in d.message
 
 
@@ -97,7 +98,7 @@ def test_props_and_terminate_when() -> None:
     prop = "prop p = 6/(x - 2) > 0;\n" + counter("true")
     _one(prop, 1, 10, "(x=2)")
     term = counter("true").replace("  }\n}", "  }\n  terminate when 6/(3 - x) < 1;\n}")
-    _one(term, 8, 18, "(x=3)")
+    _one(term, 7, 18, "(x=3)")
 
 
 def test_unreachable_states_are_not_checked() -> None:
@@ -140,3 +141,19 @@ def test_empty_module_is_reported_clearly() -> None:
     found = errors("mdp {\n  module m { }\n}\n")
     assert found[0].code == "E0514", found[0].render()
     assert "step" not in found[0].message
+
+
+def test_formulas_report_where_each_use_needs_them() -> None:
+    text = """\
+mdp {
+  formula f = 6/x > 1;
+  module m {
+    x : [0..3] init 0;
+    [a] x < 3 -> (x'=x+1);
+    [b] x != 0 & f -> end;
+    GUARD
+  }
+}
+"""
+    assert build(text.replace("GUARD", "[c] true -> end;")).n_states == 5
+    _one(text.replace("GUARD", "[c] f -> end;"), 2, 15, "(x=0)")
