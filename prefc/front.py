@@ -207,8 +207,7 @@ def pareto_front(product: ProductMDP, objectives: list[frozenset[int]], *,
         run(W, offs, add)
         th = time.perf_counter()
         lo = np.minimum(lo, store.values.min(axis=0) - 1.0)
-        store.keep(nondominated(store.values))
-        hull = inner_hull(store.values, lo)
+        hull = inner_hull(store.values, lo)  # dominated points are never vertices of D
         store.keep(hull.vertex_mask)  # a point inside the hull never becomes a vertex
         stats["hull_s"] += time.perf_counter() - th
         best = np.array([optimum.get(_key(n), np.inf) for n in hull.normals])
