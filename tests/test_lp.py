@@ -153,3 +153,35 @@ def test_garden_minimize(garden):
     q = maximize(product, objectives, 0, [Constraint(2, 0.5)], sense="min")
     assert q.satisfied and q.optimum == pytest.approx(q.values[0], abs=1e-9)
     assert q.optimum < 0.05
+
+
+def test_cli_solve_front_and_query(tmp_path):
+    import json
+
+    from typer.testing import CliRunner
+
+    from prefc.cli import _register_optional_commands, app
+
+    _register_optional_commands()
+    runner = CliRunner()
+    spec = str(EXAMPLES / "garden.pref")
+    out = runner.invoke(app, ["solve", spec, "--maximize", "Z1", "--subject-to", "Z2 >= 0.8",
+                              "--format", "json"])
+    assert out.exit_code == 0, out.output
+    q = json.loads(out.stdout)["query"]
+    assert q["optimum"] == pytest.approx(0.109613, abs=1e-6) and q["satisfied"]
+    assert q["values"][1] >= 0.8 - 1e-7 and q["subject_to"] == ["Z2 >= 0.8"]
+    png = tmp_path / "front.png"
+    out = runner.invoke(app, ["solve", spec, "--order", "weak*", "--front", "--epsilon",
+                              "1e-3", "--plot", str(png), "--format", "json"])
+    assert out.exit_code == 0, out.output
+    front = json.loads(out.stdout)["front"]
+    assert front["gap"] <= 1e-3 and front["vertices"] and front["facets"]
+    assert set(front["vertices"][0]) >= {"values", "outcomes"}
+    assert png.stat().st_size > 10_000
+    out = runner.invoke(app, ["solve", spec, "--maximize", "Z1", "--subject-to", "Z2 >= 1.5"])
+    assert out.exit_code == 1 and "E0602" in out.output
+    out = runner.invoke(app, ["solve", spec, "--subject-to", "Z2 >= 0.5"])
+    assert out.exit_code == 2
+    out = runner.invoke(app, ["solve", spec, "--maximize", "Z9"])
+    assert out.exit_code != 0 and "E0604" in out.output
