@@ -141,6 +141,8 @@ def solve_cmd(spec: SpecPath, order: OrderOpt = "weak",
     from prefc.report import objective_mp, solve_document, solve_table
     from prefc.solver import solve
 
+    if subject_to and maximize is None:
+        usage_error("--subject-to needs --maximize Zi")
     try:
         with stage(console, "building the product MDP", timings, "product"):
             product = build_product(mdp, compiled.pdfa)
@@ -158,8 +160,6 @@ def solve_cmd(spec: SpecPath, order: OrderOpt = "weak",
                 from prefc.backends.registry import solve_with
 
                 result = solve_with(backend, product, objectives, w, order)
-        if subject_to and maximize is None:
-            usage_error("--subject-to needs --maximize Zi")
         pareto, query = None, None
         if front or epsilon is not None or plot is not None:
             from prefc.front import pareto_front
@@ -199,7 +199,8 @@ def solve_cmd(spec: SpecPath, order: OrderOpt = "weak",
         stdout.print(f"MDP {mdp.n_states:,} states / {mdp.n_transitions:,} transitions; "
                      f"product {product.n_states:,} / {product.n_transitions:,}",
                      highlight=False)
-        stdout.print(solve_table(result, compiled.pdfa, limit=show))
+        if weight or weights is not None or (pareto is None and query is None):
+            stdout.print(solve_table(result, compiled.pdfa, limit=show))
         from prefc.front_report import front_table, query_table
 
         if pareto is not None:
