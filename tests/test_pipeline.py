@@ -111,3 +111,27 @@ def test_overrides_are_checked_even_when_the_mdp_is_not_built() -> None:
         assert exc.diagnostics[0].span is not None
     else:
         raise AssertionError("-D N=abc on an int constant was accepted")
+
+
+def test_mona_failure_is_a_backend_error(monkeypatch) -> None:
+    import prefc.automata as automata
+
+    def broken(*_args, **_kwargs):
+        raise automata.BackendError("mona: not found")
+
+    monkeypatch.setattr(automata, "mona_dfa", broken)
+    result = invoke("compile", str(PREFS / "paper_example.pref"), "--ltlf-backend", "mona")
+    assert result.exit_code == 3
+    assert "error[E0402]" in result.stderr and "mona: not found" in result.stderr
+
+
+def test_product_refuses_a_pdfa_without_the_mdps_letters() -> None:
+    import pytest
+
+    from prefc.product import build_product
+
+    garden = prefc.compile_file(EXAMPLES / "garden.pref")
+    singletons = prefc.compile_file(PREFS / "paper_example.pref")  # letters over a, b only
+    with pytest.raises(PrefcError) as err:
+        build_product(garden.mdp, singletons.pdfa)
+    assert err.value.diagnostics[0].code == "E0605"
