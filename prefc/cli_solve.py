@@ -238,20 +238,11 @@ def solve_cmd(spec: SpecPath, order: OrderOpt = "weak",
 
 def exact_outcomes(compiled: Compiled, policy) -> np.ndarray:
     """The exact outcome distribution of a memory policy, by a linear solve on the product."""
+    from prefc.compare import policy_outcomes, product_rows
     from prefc.product import build_product
-    from prefc.solver import _absorption
 
     product = build_product(compiled.mdp, compiled.pdfa)
-    wanted = policy.lookup(product.mdp_state, product.pdfa_state)  # MDP row per state
-    row_state = product.choice_state()
-    match = product.choice_mdp_row == wanted[row_state]
-    rows = np.full(product.n_states, -1, dtype=np.int64)
-    hit = np.flatnonzero(match)
-    rows[row_state[hit]] = hit
-    nonterminal = ~product.is_terminal()
-    rows[nonterminal & (rows < 0)] = product.row_starts[:-1][nonterminal & (rows < 0)]
-    dist, _ = _absorption(product, rows)
-    return np.bincount(product.terminal_node, weights=dist, minlength=compiled.pdfa.n_nodes)
+    return policy_outcomes(product, product_rows(product, policy))
 
 
 @app.command("simulate")
