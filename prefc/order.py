@@ -21,6 +21,7 @@ from prefc.check import Goal, Relation
 from prefc.diagnostics import Diagnostic, Label, Reporter
 from prefc.explicit import Letter
 from prefc.ltlf import Formula
+from prefc.objectives import transitive_closure
 from prefc.pdfa import GoalInfo
 from prefc.source import Span
 
@@ -36,15 +37,6 @@ class Order:
     dfas: list[DFA]
     geq: np.ndarray
     diagnostics: list[Diagnostic]
-
-
-def _closure(adj: np.ndarray) -> np.ndarray:
-    """Reflexive-transitive closure of a boolean adjacency matrix."""
-    n = adj.shape[0]
-    reach = adj | np.eye(n, dtype=bool)
-    for k in range(n):  # Warshall, vectorised per pivot
-        reach |= reach[:, [k]] & reach[[k], :]
-    return reach
 
 
 def _path(adj_rel: dict[tuple[int, int], Relation], n: int, src: int, dst: int
@@ -88,7 +80,7 @@ def resolve(goals: Sequence[Goal], relations: Sequence[Relation],
             adj[r.better, r.worse] = adj[r.worse, r.better] = True
             edge_rel.setdefault((r.better, r.worse), r)
             edge_rel.setdefault((r.worse, r.better), r)
-    reach = _closure(adj)
+    reach = transitive_closure(adj)
 
     def cause(a: int, b: int) -> list[Label]:
         return [Label(rel.span, f"`{goals[rel.better].name} {rel.op} {goals[rel.worse].name}`"
@@ -157,7 +149,7 @@ def resolve(goals: Sequence[Goal], relations: Sequence[Relation],
     geq = np.zeros((n_cls, n_cls), dtype=bool)
     for i in range(n):
         geq[class_of[i], class_of[reach[i]]] = True
-    geq = _closure(geq)
+    geq = transitive_closure(geq)
 
     keep = [c for c in range(n_cls) if not _is_empty(class_dfas[c])]
     for c in range(n_cls):
@@ -213,7 +205,7 @@ def _check_with_equal_languages(goals: Sequence[Goal], relations: Sequence[Relat
     rel = dict(edge_rel)
     for i, j in zip(*np.nonzero(lang), strict=True):
         rel.setdefault((int(i), int(j)), Relation("=", int(i), int(j), goals[int(j)].span))
-    reach = _closure(adj | lang)
+    reach = transitive_closure(adj | lang)
 
     def cause(a: int, b: int) -> list[Label]:
         out = []

@@ -25,6 +25,7 @@ from scipy.sparse.csgraph import connected_components
 
 from prefc.automata import DFA, _bfs_order, moore_minimize, product_reach
 from prefc.explicit import Letter
+from prefc.objectives import transitive_closure
 
 GoalSet = frozenset[int]
 
@@ -192,17 +193,6 @@ def relation_matrix(sets: np.ndarray, geq: np.ndarray, semantics: str) -> np.nda
 # --------------------------------------------------------------------------------------------
 
 
-def _transitive_closure(adj: np.ndarray) -> np.ndarray:
-    """Reflexive-transitive closure of a bool adjacency matrix (repeated squaring)."""
-    reach = adj.astype(bool) | np.eye(adj.shape[0], dtype=bool)
-    while True:
-        f = reach.astype(np.float32)
-        nxt = (f @ f) > 0
-        if np.array_equal(nxt, reach):
-            return reach
-        reach = nxt
-
-
 def _set_key(rows: np.ndarray) -> tuple[tuple[int, ...], ...]:
     return tuple(sorted(tuple(np.flatnonzero(r).tolist()) for r in rows))
 
@@ -268,7 +258,7 @@ def _with_preference_graph(
     cond = np.zeros((n_comp, n_comp), dtype=bool)
     ii, jj = np.nonzero(rel.T)
     cond[comp[ii], comp[jj]] = True  # cond[worse, better]
-    closure = _transitive_closure(cond)
+    closure = transitive_closure(cond)
     np.fill_diagonal(closure, False)
 
     # canonical node order: best first (fewer strictly better nodes), ties by sorted MP sets

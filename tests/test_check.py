@@ -11,7 +11,7 @@ from prefc import ltlf
 from prefc.check import Relation, check
 from prefc.diagnostics import PrefcError
 from prefc.loader import load_items
-from prefc.order import _closure
+from prefc.objectives import transitive_closure
 from prefc.pipeline import Options, compile_source
 from prefc.source import SourceFile, Span
 
@@ -113,7 +113,7 @@ def test_closure_laws(case) -> None:
     adj = np.zeros((n, n), dtype=bool)
     for a, b in pairs:
         adj[a, b] = True
-    reach = _closure(adj)
+    reach = transitive_closure(adj)
     assert reach.diagonal().all()  # reflexive
     assert np.array_equal((reach.astype(int) @ reach.astype(int)) > 0, reach)  # transitive
     assert (reach | adj == reach).all()  # contains the relation
