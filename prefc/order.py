@@ -16,7 +16,7 @@ import numpy as np
 from scipy.sparse.csgraph import connected_components
 
 from prefc import ltlf
-from prefc.automata import DFA
+from prefc.automata import DFA, is_empty
 from prefc.check import Goal, Relation
 from prefc.diagnostics import Diagnostic, Label, Reporter
 from prefc.explicit import Letter
@@ -110,7 +110,8 @@ def resolve(goals: Sequence[Goal], relations: Sequence[Relation],
     same = reach & reach.T
     for i in range(n):
         for j in range(i + 1, n):
-            if not same[i, j] and _same_language(dfas[i], dfas[j]):
+            # minimal, canonically numbered DFAs: same structure iff same language
+            if not same[i, j] and dfas[i].same_as(dfas[j]):
                 if strict[i, j] or strict[j, i]:
                     hi, lo = (i, j) if strict[i, j] else (j, i)
                     reporter.error("E0303", f"goals `{goals[hi].name}` and `{goals[lo].name}` "
@@ -151,7 +152,7 @@ def resolve(goals: Sequence[Goal], relations: Sequence[Relation],
         geq[class_of[i], class_of[reach[i]]] = True
     geq = transitive_closure(geq)
 
-    keep = [c for c in range(n_cls) if not _is_empty(class_dfas[c])]
+    keep = [c for c in range(n_cls) if not is_empty(class_dfas[c])]
     for c in range(n_cls):
         if c not in keep:
             reporter.warning("W0301", f"goal `{infos[c].name}` is unsatisfiable over this "
@@ -164,7 +165,7 @@ def resolve(goals: Sequence[Goal], relations: Sequence[Relation],
 
     rest = ltlf.not_(ltlf.disjunction(formulas))
     rest_dfa = compile_dfa(rest)
-    if not _is_empty(rest_dfa):
+    if not is_empty(rest_dfa):
         example = _shortest_word(rest_dfa)
         where = completion_span or (goals[0].span if goals else None)
         if completion == "error":
@@ -230,16 +231,6 @@ def _check_with_equal_languages(goals: Sequence[Goal], relations: Sequence[Relat
                            f"language the relations order them: `{goals[hi].name} >= "
                            f"{goals[lo].name}`", r.span, labels=cause(hi, lo),
                            help="goals with the same language are indifferent")
-
-
-def _same_language(a: DFA, b: DFA) -> bool:
-    """Minimal, canonically numbered DFAs accept the same language iff they are equal."""
-    return (a.delta.shape == b.delta.shape and bool(np.array_equal(a.delta, b.delta))
-            and bool(np.array_equal(a.accepting, b.accepting)))
-
-
-def _is_empty(d: DFA) -> bool:
-    return not bool(d.accepting.any())
 
 
 def _shortest_word(d: DFA) -> str:
