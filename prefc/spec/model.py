@@ -37,19 +37,45 @@ STEP_ACTION = "step"  # the single action of a model whose commands are all unla
 DEADLOCK_ACTION = "_deadlock"  # PRISM models: the self-loop added to deadlock states
 
 
-def _parse_const_text(text: str, type_: str) -> int | Fraction | bool | None:
+@dataclass(frozen=True)
+class Rejected:
+    """Why a `-D` value is not a value of its constant's type (the text of an E0212)."""
+
+    reason: str
+    help: str | None = None
+
+
+_TYPE_HELP = {"bool": "use true or false", "int": "use an integer like 10"}
+_OUT_OF_RANGE = {
+    "int": "the value is too large for a 64-bit integer",
+    "double": "the value is outside the range of a double (about 4.9e-324 to 1.8e308)",
+}
+
+
+def parse_override(name: str, text: str, type_: str) -> int | Fraction | bool | Rejected:
+    """The value of `-D name=text` for a constant of type `type_`, or why it has none."""
+    wrong_type = f"`{name}` is {_article(type_)} constant"
+    value: int | Fraction | bool | None
     if type_ == "bool":
-        return {"true": True, "false": False}.get(text.strip().lower())
-    if type_ == "int":
+        value = {"true": True, "false": False}.get(text.strip().lower())
+    elif type_ == "int":
         digits = re.fullmatch(r"[+-]?0*([0-9]+)", text.strip())
-        if digits is None:
-            return None
-        return int(text) if len(digits[1]) <= 20 else INT_LIMIT + 1  # past int64 anyway
-    try:
-        value = exact_number(text)
-    except (ValueError, ZeroDivisionError):
-        return None
-    return DOUBLE_MAX * 2 if value is None else value  # far outside: reported as too large
+        if digits is not None and len(digits[1]) > 20:  # past int64 without converting it
+            return Rejected(_OUT_OF_RANGE["int"])
+        value = None if digits is None else int(text)
+    else:
+        try:
+            value = exact_number(text)
+        except (ValueError, ZeroDivisionError):
+            return Rejected(wrong_type, "use a number like 0.7 or 1/3")
+        if value is None:  # an exponent far beyond binary64's
+            return Rejected(_OUT_OF_RANGE["double"])
+    if value is None:
+        return Rejected(wrong_type, _TYPE_HELP[type_])
+    limit = {"int": INT_LIMIT, "double": DOUBLE_MAX}.get(type_)
+    if limit is not None and abs(value) > limit:
+        return Rejected(_OUT_OF_RANGE[type_])
+    return value
 
 
 def _article(type_: str) -> str:
@@ -88,25 +114,13 @@ class Constants(Mapping[str, ConstSym]):
             return ConstSym(name, type_, value)
         self.active.add(name)
         if name in self.overrides:
-            parsed = _parse_const_text(self.overrides[name], type_)
-            too_large = {"int": INT_LIMIT, "double": DOUBLE_MAX}.get(type_)
-            if too_large is not None and parsed is not None and abs(parsed) > too_large:
+            parsed = parse_override(name, self.overrides[name], type_)
+            if isinstance(parsed, Rejected):
                 self.reporter.error(
                     "E0212",
-                    f"-D {name}={self.overrides[name]}: the value is "
-                    + ("too large for a 64-bit integer" if type_ == "int" else
-                       "outside the range of a double (about 4.9e-324 to 1.8e308)"),
+                    f"-D {name}={self.overrides[name]}: {parsed.reason}",
                     decl.name.span,
-                )
-                parsed = 0
-            elif parsed is None:
-                self.reporter.error(
-                    "E0212",
-                    f"-D {name}={self.overrides[name]}: `{name}` is {_article(type_)} constant",
-                    decl.name.span,
-                    help={"bool": "use true or false", "int": "use an integer like 10"}.get(
-                        type_, "use a number like 0.7 or 1/3"
-                    ),
+                    help=parsed.help,
                 )
             else:
                 value = to_exact(parsed, type_)
