@@ -14,6 +14,7 @@ from prefc.planning.objectives import membership, objective_sets
 from prefc.planning.plan import make_plan
 from prefc.planning.product import build_product
 from prefc.planning.reduce import reduce_determined
+from prefc.planning.repeated import drop_repeated_choices
 from tests.conftest import EXAMPLES
 
 
@@ -67,3 +68,27 @@ def test_nothing_to_reduce_on_a_trivial_initial_state(garden) -> None:
     assert red.product.initial not in set(red.product.terminal_states.tolist())
     assert red.boundary_outcomes.shape[1] == garden.n_nodes
     assert np.allclose(red.boundary_outcomes.sum(axis=1), 1.0)
+
+
+def test_repeated_choices_map_back_to_their_original_rows(garden) -> None:
+    """Every local action (and -1) of the product without repeated choices maps to the
+    original local action of the same row, for many policies at once (blocked gather)."""
+    rep = drop_repeated_choices(reduce_determined(
+        garden, make_plan(garden), objective_sets(garden.n_nodes, garden.node_edges,
+                                                  "weak")).product)
+    assert rep is not None
+    counts = np.diff(rep.product.row_starts)
+    rng = np.random.default_rng(3)
+    actions = (rng.integers(0, 60, (77, counts.size)) % np.maximum(counts, 1)).astype(np.int8)
+    actions[:, counts == 0] = -1
+    actions[rng.random(actions.shape) < 0.1] = -1
+    mapped = rep.original_actions(actions, block=8)
+    rows = rep.product.row_starts[:-1] + np.maximum(actions, 0)
+    want = np.where(actions >= 0, rep.original_local[np.minimum(rows, counts.sum() - 1)], -1)
+    assert np.array_equal(mapped, want)
+    assert mapped.dtype == np.int8
+    # the mapped rows are the same transition rows in the original product
+    s, a = np.nonzero(mapped.T >= 0)
+    orig = rep.original.row_starts[s] + mapped.T[s, a]
+    red = rep.product.row_starts[s] + actions.T[s, a]
+    assert (rep.original.transitions[orig[:500]] != rep.product.transitions[red[:500]]).nnz == 0

@@ -25,13 +25,27 @@ class WithoutRepeats:
     product: ProductMDP
     original_local: np.ndarray  # per row of ``product``: its local action in ``original``
 
-    def original_actions(self, actions: np.ndarray) -> np.ndarray:
+    def original_actions(self, actions: np.ndarray, block: int = 32) -> np.ndarray:
         """Local actions of ``product`` (u × n_states, -1 kept) as local actions of the
-        original product."""
-        rows = self.product.row_starts[:-1] + np.maximum(actions, 0)
-        local = np.append(self.original_local, -1)  # a state without choices: row n_choices
-        return np.where(actions >= 0, local[rows], -1).astype(actions.dtype)
-
+        original product: a gather from a (max choices + 1) × n_states table, ``block``
+        rows at a time (the flat indices of a block stay in cache)."""
+        n = self.product.n_states
+        counts = np.diff(self.product.row_starts)
+        top = int(np.diff(self.original.row_starts).max(initial=1))
+        dtype = np.result_type(actions.dtype, np.min_scalar_type(-top))
+        table = np.full((int(counts.max(initial=0)) + 1, n), -1, dtype=dtype)
+        owner = np.repeat(np.arange(n), counts)
+        table[np.arange(owner.size) - self.product.row_starts[owner] + 1, owner] = \
+            self.original_local  # table[a + 1, s]: original local action of a at s
+        flat, column = table.ravel(), np.arange(n, dtype=np.intp)
+        out = np.empty(actions.shape, dtype=dtype)
+        for lo in range(0, actions.shape[0], block):
+            index = actions[lo:lo + block].astype(np.intp)
+            index += 1
+            index *= n
+            index += column
+            out[lo:lo + block] = np.take(flat, index)
+        return out
 
 def drop_repeated_choices(product: ProductMDP) -> WithoutRepeats | None:
     """The product without the rows that repeat an earlier row of their state, or None when
