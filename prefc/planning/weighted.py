@@ -17,11 +17,8 @@ checked pairwise for nondominance.
 
 from __future__ import annotations
 
-import os
 import time
-from collections.abc import Callable, Iterator
-from concurrent.futures import ThreadPoolExecutor
-from contextlib import contextmanager
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -30,15 +27,19 @@ import scipy.sparse.linalg as spla
 
 from prefc.base import progress
 from prefc.base.diagnostics import Diagnostic, PrefcError
+from prefc.planning.backward import BLOCK, level_actions, level_values, row_block
 from prefc.planning.evaluate import evaluate, pareto_filter, policy_rows
 from prefc.planning.objectives import membership
 from prefc.planning.plan import Level, Plan, improper_states, make_plan
 from prefc.planning.product import ProductMDP
 from prefc.planning.relations import positive_equivalents, relations
+from prefc.planning.weights import check_weights as check_weights
+from prefc.planning.weights import default_workers, pool
+from prefc.planning.weights import normalise as normalise
+from prefc.planning.weights import random_weights as random_weights
 
 TOL = 1e-12  # relative to the weight sum: ties and residuals
 CHUNK = 64  # weight columns per backward pass (small keeps V in cache)
-BLOCK = 1 << 17  # Q entries per block of a Bellman step (1 MB of float64)
 
 
 @dataclass
@@ -58,12 +59,6 @@ class SolveResult:
     @property
     def n_policies(self) -> int:
         return int(self.policies.shape[0])
-
-
-def random_weights(k: int, m: int, seed: int = 0) -> np.ndarray:
-    """``m`` weight vectors drawn uniformly from the (k-1)-simplex, shape (m, k)."""
-    rng = np.random.default_rng(seed)
-    return rng.dirichlet(np.ones(k), size=m)
 
 
 def _bad(code: str, message: str, help: str | None = None) -> PrefcError:
@@ -135,13 +130,6 @@ def _group_step(Qp, Qs, tol, allowed=None):
     return act, vp, vs, eps
 
 
-def _row_block(T: sp.csr_matrix, r0: int, r1: int) -> sp.csr_matrix:
-    """Rows r0..r1 of T as a CSR matrix sharing T's arrays (no copy of the entries)."""
-    a, b = int(T.indptr[r0]), int(T.indptr[r1])
-    return sp.csr_matrix((T.data[a:b], T.indices[a:b], T.indptr[r0:r1 + 1] - a),
-                         shape=(r1 - r0, T.shape[1]), copy=False)
-
-
 def _level_step(level: Level, Vp, Vs, act_out, tol, eps):
     """One exact Bellman step over an acyclic level. Where many of its transition rows repeat
     (:attr:`Level.distinct`), each distinct row's Q values are computed once for the whole
@@ -163,7 +151,7 @@ def _level_step(level: Level, Vp, Vs, act_out, tol, eps):
         block = max(1, BLOCK // (gr.c * m))
         for lo in range(0, n, block):
             hi = min(n, lo + block)
-            T = _row_block(level.T, gr.row_lo + gr.c * lo, gr.row_lo + gr.c * hi)
+            T = row_block(level.T, gr.row_lo + gr.c * lo, gr.row_lo + gr.c * hi)
             Qs = (T @ Vs).reshape(hi - lo, gr.c, -1) if Vs is not None else None
             step = _group_step((T @ Vp).reshape(hi - lo, gr.c, m), Qs, tol)
             _keep(level.states[gr.lo + lo:gr.lo + hi], step, Vp, Vs, act_out, eps)
@@ -311,62 +299,6 @@ def act_dtype(plan: Plan) -> type[np.signedinteger]:
 # ---- the entry point -----------------------------------------------------------------------
 
 
-def default_workers() -> int:
-    """Threads for independent weight chunks: the cores this process may use, at most 4."""
-    try:
-        cores = len(os.sched_getaffinity(0))
-    except AttributeError:  # not on Linux
-        cores = os.cpu_count() or 1
-    return max(1, min(4, cores))
-
-
-@contextmanager
-def _pool(workers: int | None, tasks: int) -> Iterator[Callable]:
-    """``map`` over a thread pool of ``workers`` (in order), or the plain one for one worker."""
-    n = min(default_workers() if workers is None else max(1, workers), tasks)
-    if n <= 1:
-        yield map
-        return
-    pool = ThreadPoolExecutor(n, thread_name_prefix="prefc-weights")
-    try:
-        yield pool.map
-    finally:  # on an interrupt: drop the chunks not started, finish the running ones
-        pool.shutdown(wait=True, cancel_futures=True)
-
-
-def check_weights(weights: np.ndarray, k: int) -> np.ndarray:
-    """The weight vectors as rows; E0601 for a wrong length, a negative or non-finite
-    entry, or an all-zero vector."""
-    w = np.atleast_2d(np.asarray(weights, dtype=np.float64))
-    objectives = "see `prefc compile --emit objectives` for the objectives of this order"
-    if w.ndim != 2 or w.shape[1] != k:
-        raise _bad("E0601", f"each weight vector needs {k} entries (one per objective), "
-                            f"got {w.shape[-1] if w.ndim == 2 else tuple(w.shape)}",
-                   help=objectives)
-    bad_entry = ~np.isfinite(w).all(axis=1) | (w < 0).any(axis=1)
-    bad = np.flatnonzero(bad_entry | ~w.any(axis=1))
-    if bad.size:  # the first offending vector, as it was given
-        i = int(bad[0])
-        text = ",".join(f"{x:g}" for x in w[i])
-        if bad_entry[i]:
-            raise _bad("E0601", f"weight vector {i + 1} ({text}) has a negative or "
-                                "non-finite entry", help="weights are finite and >= 0")
-        raise _bad("E0601", f"weight vector {i + 1} ({text}) is all zeros",
-                   help="give some objective a positive weight")
-    return w
-
-
-def normalise(weights: np.ndarray) -> np.ndarray:
-    """Each row scaled to sum 1 (by its largest entry first, so huge weights do not
-    overflow); rows that already sum to 1 within 1e-12 are kept exactly as given."""
-    w = np.asarray(weights, dtype=np.float64)
-    with np.errstate(over="ignore"):
-        total = w.sum(axis=1, keepdims=True)
-    scaled = np.where(np.isfinite(total), w, w / w.max(axis=1, keepdims=True))
-    total = scaled.sum(axis=1, keepdims=True)
-    return np.where(np.abs(total - 1.0) <= 1e-12, w, scaled / total)
-
-
 def _check_proper(product: ProductMDP, plan: Plan) -> None:
     if not plan.acyclic:
         bad = improper_states(product)
@@ -402,7 +334,7 @@ def _passes(product: ProductMDP, plan: Plan, R: np.ndarray, W: np.ndarray,
         act, Vp, e = bellman(product, plan, R @ W[cols].T, sec, tol)
         return act, Vp[product.initial].copy(), e
 
-    with _pool(workers, len(starts)) as run:
+    with pool(workers, len(starts)) as run:
         for start, (act, opt, e) in zip(starts, run(backward, starts), strict=True):
             progress.report("weighted sums", done=done_before + start, of=W.shape[0])
             optimum[start:start + opt.size] = opt
@@ -411,6 +343,45 @@ def _passes(product: ProductMDP, plan: Plan, R: np.ndarray, W: np.ndarray,
     act_all = (np.concatenate(acts, axis=1) if acts
                else np.full((product.n_states, 0), -1, dtype=act_dtype(plan)))
     return act_all, optimum, eps
+
+
+def _passes_value_first(product: ProductMDP, plan: Plan, R: np.ndarray, W: np.ndarray,
+                        cols_all: np.ndarray, beats: Callable[[np.ndarray, np.ndarray],
+                                                              np.ndarray],
+                        chunk: int, workers: int | None = None):
+    """Unrefined passes over an acyclic plan (:mod:`prefc.planning.backward`): the values of
+    a chunk first, then actions only for its columns that ``beats(cols, optimum)`` marks.
+    (Local actions of the marked columns, in order; optimum of every column; the mark.)"""
+    wsum = W.sum(axis=1)
+    starts = list(range(0, cols_all.size, chunk))
+    dtype = act_dtype(plan)
+
+    def backward(start: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        cols = cols_all[start:start + chunk]
+        V = np.zeros((product.n_states, cols.size))
+        V[product.terminal_states] = R @ W[cols].T
+        for level in plan.levels:
+            level_values(level, V)
+        opt = V[product.initial].copy()
+        mark = beats(cols, opt)
+        Vm = np.ascontiguousarray(V[:, mark])
+        act = np.full(Vm.shape, -1, dtype=dtype)
+        if act.size:
+            tol = TOL * np.maximum(wsum[cols[mark]], 1e-300)
+            for level in plan.levels:
+                level_actions(level, Vm, tol, act)
+        return act, opt, mark
+
+    acts, optimum, marks = [], np.zeros(cols_all.size), np.zeros(cols_all.size, dtype=bool)
+    with pool(workers, len(starts)) as run:
+        for start, (act, opt, mark) in zip(starts, run(backward, starts), strict=True):
+            progress.report("weighted sums", done=start, of=cols_all.size)
+            optimum[start:start + opt.size] = opt
+            marks[start:start + opt.size] = mark
+            acts.append(act)
+    act_all = (np.concatenate(acts, axis=1) if acts
+               else np.full((product.n_states, 0), -1, dtype=dtype))
+    return act_all, optimum, marks
 
 
 def optima(product: ProductMDP, plan: Plan, R: np.ndarray, W: np.ndarray,
@@ -428,8 +399,7 @@ def optima(product: ProductMDP, plan: Plan, R: np.ndarray, W: np.ndarray,
             if level.cyclic:
                 _solve_cyclic_level(level, V, np.zeros(V.shape, dtype=np.int64), tol)
                 continue
-            for gr, Q in _q_groups(level, V):
-                V[level.states[gr.lo:gr.hi]] = Q.max(axis=1)
+            level_values(level, V)
         out[start:start + Wc.shape[0]] = V[product.initial]
     return out
 
@@ -509,11 +479,21 @@ def sweep(product: ProductMDP, objectives: list[frozenset[int]], weights: np.nda
         need[sub[usable]] = False
     optimum = np.empty(W.shape[0])
     plain, lex = np.flatnonzero(~need), np.flatnonzero(need)
-    act_p, opt_p, eps_p = _passes(product, plan, R, Ws, plain, False, chunk)
+    if plan.acyclic:  # actions only for the improving rows
+        def beats(cols: np.ndarray, opt: np.ndarray) -> np.ndarray:
+            return (opt - shift[cols]) - offsets[cols] > threshold
+
+        act_p, opt_p, _ = _passes_value_first(product, plan, R, Ws, plain, beats, chunk)
+    else:
+        act_p, opt_p, eps_p = _passes(product, plan, R, Ws, plain, False, chunk)
     optimum[plain] = opt_p - shift[plain]
     optimum[lex] = optima(product, plan, R, W[lex], chunk)
     improving = optimum - offsets > threshold
     imp_p = np.flatnonzero(improving[plain])
+    if plan.acyclic:  # the marked columns are the improving plain rows
+        eps_p = np.full(plain.size, np.inf)  # unrefined: no certificate step
+    else:
+        act_p = act_p[:, imp_p]
     lex_imp = lex[improving[lex]]
     act_l, _, eps_l = _passes(product, plan, R, W, lex_imp, True, chunk)
     # the improving rows, numbered 0..u-1 in their order in W
@@ -523,7 +503,7 @@ def sweep(product: ProductMDP, objectives: list[frozenset[int]], weights: np.nda
     order = np.concatenate([local[plain[imp_p]], local[lex_imp]])
     eps = np.empty(rows.size)
     eps[order] = np.concatenate([eps_p[imp_p], eps_l])
-    acts = np.concatenate([act_p[:, imp_p], act_l], axis=1)
+    acts = np.concatenate([act_p, act_l], axis=1)
     del act_p
     canon, tdist, policy_index = _distinct_policies(product, plan, acts, order, rows.size)
     outcomes, values = _node_outcomes(product, memb, tdist)
