@@ -364,7 +364,7 @@ def _passes_value_first(product: ProductMDP, plan: Plan, R: np.ndarray, W: np.nd
             level_values(level, V)
         opt = V[product.initial].copy()
         mark = beats(cols, opt)
-        Vm = np.ascontiguousarray(V[:, mark])
+        Vm = np.compress(mark, V, axis=1)  # (boolean column indexing is far slower)
         act = np.full(Vm.shape, -1, dtype=dtype)
         if act.size:
             tol = TOL * np.maximum(wsum[cols[mark]], 1e-300)
