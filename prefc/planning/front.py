@@ -37,13 +37,14 @@ from scipy.spatial import ConvexHull, HalfspaceIntersection, QhullError
 from prefc.base.diagnostics import Diagnostic, PrefcError
 from prefc.planning.plan import Plan, make_plan
 from prefc.planning.product import ProductMDP
-from prefc.planning.reduce import reduce_determined
-from prefc.planning.repeated import drop_repeated_choices
+from prefc.planning.reduce import Reduction, reduce_determined
+from prefc.planning.repeated import WithoutRepeats, drop_repeated_choices
 from prefc.planning.weighted import Sweep, sweep
 
 TOL = 1e-9  # default certification tolerance on optimum − offset
 MAX_DIM = 8  # Qhull and the 2^k corner projections get expensive beyond this
 NEG = 1e-7  # a normal entry above −NEG counts as non-negative (then clipped to 0)
+ActionMap = Callable[[np.ndarray], np.ndarray]  # blocks of local actions, mapped
 DIGITS = 12  # rounding of normals used as cache keys and for merging coplanar simplices
 
 
@@ -246,14 +247,12 @@ def pareto_front(product: ProductMDP, objectives: list[frozenset[int]], *,
     solved = base if rep is None else rep.product
     solve_plan = plan if solved is product else make_plan(solved)
     front = _pareto_front(solved, base_objectives, epsilon, tol, solve_plan, max_rounds,
-                          max_vertices, progress)
+                          max_vertices, progress, _back_to_full(rep, red))
     if rep is not None:
-        front.actions = rep.original_actions(front.actions)
         front.stats["repeated_choices"] = base.n_choices - solved.n_choices
     if red is None:
         return front
     front.objectives = list(objectives)
-    front.actions = red.full_actions(front.actions)
     front.outcomes = red.full_outcomes(front.outcomes)
     front.stats.update({"reduced_states": red.product.n_states,
                         "reduced_transitions": red.product.n_transitions,
@@ -261,9 +260,28 @@ def pareto_front(product: ProductMDP, objectives: list[frozenset[int]], *,
     return front
 
 
+def _back_to_full(rep: WithoutRepeats | None, red: Reduction | None) -> ActionMap | None:
+    """The map of blocks of the solved product's local actions to the full product's: the
+    repeated choices' original rows, then the determined states' first choices."""
+    if rep is None and red is None:
+        return None
+    maps: dict[str, ActionMap] = {}
+
+    def back(actions: np.ndarray) -> np.ndarray:
+        for name, step in (("rep", rep), ("red", red)):
+            if step is not None:
+                if name not in maps:  # made for the type of the first block it meets
+                    maps[name] = step.action_map(actions.dtype)
+                actions = maps[name](actions)
+        return actions
+
+    return back
+
+
 def _pareto_front(product: ProductMDP, objectives: list[frozenset[int]],
                   epsilon: float | None, tol: float, plan: Plan | None, max_rounds: int,
-                  max_vertices: int, progress: Callable[[dict[str, Any]], None] | None) -> Front:
+                  max_vertices: int, progress: Callable[[dict[str, Any]], None] | None,
+                  back: ActionMap | None = None) -> Front:
     t0 = time.perf_counter()
     k = len(objectives)
     if k == 0:
@@ -311,7 +329,7 @@ def _pareto_front(product: ProductMDP, objectives: list[frozenset[int]],
         run(np.ones((1, 1)), None)
         v = store.values[0]
         return Front(list(objectives), store.values, store.outcomes,
-                     store.actions(np.arange(store.size)), store.weights, np.ones((1, 1)),
+                     store.actions(np.arange(store.size), back), store.weights, np.ones((1, 1)),
                      v.copy(), 0.0, True, tol,
                      {**stats, "vertices": 1, "facets": 1, "found": 1,
                       "total_s": time.perf_counter() - t0})
@@ -354,7 +372,7 @@ def _pareto_front(product: ProductMDP, objectives: list[frozenset[int]],
     stats.update({"vertices": int(sel.size), "facets": int(hull.normals.shape[0]),
                   "found": store.found, "total_s": time.perf_counter() - t0})
     return Front(list(objectives), store.values[sel], store.outcomes[sel],
-                 store.actions(sel), store.weights[sel], hull.normals, hull.offsets, gap,
+                 store.actions(sel, back), store.weights[sel], hull.normals, hull.offsets, gap,
                  gap <= tol, tol, stats)
 
 
@@ -406,14 +424,20 @@ class _Store:
         self.values, self.outcomes = self.values[mask], self.outcomes[mask]
         self.ids, self.weights = self.ids[mask], self.weights[mask]
 
-    def actions(self, order: np.ndarray) -> np.ndarray:
-        """The kept points' local actions (rows in ``order``)."""
+    def actions(self, order: np.ndarray, back: ActionMap | None = None,
+                block: int = 64) -> np.ndarray:
+        """The kept points' local actions (rows in ``order``), mapped by ``back`` (to the
+        full product) a block of rows at a time."""
         starts = np.cumsum([0] + [b.shape[0] for b in self.blocks])
         want = self.ids[order]
-        out = np.empty((want.size, self.product.n_states), dtype=self.dtype)
-        block = np.searchsorted(starts, want, side="right") - 1
-        for j, b in enumerate(self.blocks):
-            at = np.flatnonzero(block == j)
-            if at.size:
-                out[at] = b[want[at] - starts[j]]
-        return out
+        parts = []
+        for lo in range(0, max(want.size, 1), block):
+            sub = want[lo:lo + block]
+            rows = np.empty((sub.size, self.product.n_states), dtype=self.dtype)
+            owner = np.searchsorted(starts, sub, side="right") - 1
+            for j, b in enumerate(self.blocks):
+                at = np.flatnonzero(owner == j)
+                if at.size:
+                    rows[at] = b[sub[at] - starts[j]]
+            parts.append(rows if back is None else back(rows))
+        return np.concatenate(parts)

@@ -9,6 +9,7 @@ the garden about 45% of the product states go, and a third of the transitions.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -37,19 +38,30 @@ class Reduction:
     filled: np.ndarray  # full ids of the determined states the boundary reaches (first choice)
     boundary_outcomes: np.ndarray  # (n_extra_nodes, n_nodes)
 
-    def full_actions(self, actions: np.ndarray, block: int = 64) -> np.ndarray:
-        """Reduced local actions (u × n_reduced) as full ones: the first choice at the
-        determined states the boundary reaches, -1 at the other determined states."""
-        u, n = actions.shape
+    def action_map(self, dtype: np.dtype) -> Callable[[np.ndarray], np.ndarray]:
+        """A map of blocks of reduced local actions (b × n_reduced, ``dtype``) to full ones:
+        the first choice at the determined states the boundary reaches, -1 at the other
+        determined states (one gather per block)."""
+        n = self.product.n_states
         src = np.full(self.full.n_states, n, dtype=np.int64)  # column n: -1, n + 1: 0
         src[self.keep] = np.arange(n)
         src[self.filled] = n + 1
-        out = np.empty((u, self.full.n_states), dtype=actions.dtype)
-        pad = np.array([-1, 0], dtype=actions.dtype)
-        for lo in range(0, u, block):  # a gather per block of rows stays in cache
-            rows = actions[lo:lo + block]
-            ext = np.concatenate([rows, np.broadcast_to(pad, (rows.shape[0], 2))], axis=1)
-            out[lo:lo + block] = np.take(ext, src, axis=1)
+        pad = np.array([-1, 0], dtype=dtype)
+
+        def mapped(actions: np.ndarray) -> np.ndarray:
+            ext = np.concatenate([actions, np.broadcast_to(pad, (actions.shape[0], 2))],
+                                 axis=1)
+            return np.take(ext, src, axis=1)
+
+        return mapped
+
+    def full_actions(self, actions: np.ndarray, block: int = 64) -> np.ndarray:
+        """Reduced local actions (u × n_reduced) as full ones (:meth:`action_map`), a block
+        of rows at a time (a gather per block stays in cache)."""
+        mapped = self.action_map(actions.dtype)
+        out = np.empty((actions.shape[0], self.full.n_states), dtype=actions.dtype)
+        for lo in range(0, actions.shape[0], block):
+            out[lo:lo + block] = mapped(actions[lo:lo + block])
         return out
 
     def full_outcomes(self, outcomes: np.ndarray) -> np.ndarray:

@@ -9,6 +9,7 @@ equal the earlier row's, and ties go to the first row. So the front is solved wi
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -25,27 +26,35 @@ class WithoutRepeats:
     product: ProductMDP
     original_local: np.ndarray  # per row of ``product``: its local action in ``original``
 
-    def original_actions(self, actions: np.ndarray, block: int = 32) -> np.ndarray:
-        """Local actions of ``product`` (u × n_states, -1 kept) as local actions of the
-        original product: a gather from a (max choices + 1) × n_states table, ``block``
-        rows at a time (the flat indices of a block stay in cache)."""
+    def action_map(self, dtype: np.dtype) -> Callable[[np.ndarray], np.ndarray]:
+        """A map of blocks of local actions of ``product`` (b × n_states, ``dtype``, -1 kept)
+        to local actions of the original product: a gather from a (max choices + 1) ×
+        n_states table. Its result type also holds the original's largest local action."""
         n = self.product.n_states
         counts = np.diff(self.product.row_starts)
         top = int(np.diff(self.original.row_starts).max(initial=1))
-        dtype = np.result_type(actions.dtype, np.min_scalar_type(-top))
-        table = np.full((int(counts.max(initial=0)) + 1, n), -1, dtype=dtype)
+        out_dtype = np.result_type(dtype, np.min_scalar_type(-top))
+        table = np.full((int(counts.max(initial=0)) + 1, n), -1, dtype=out_dtype)
         owner = np.repeat(np.arange(n), counts)
         table[np.arange(owner.size) - self.product.row_starts[owner] + 1, owner] = \
             self.original_local  # table[a + 1, s]: original local action of a at s
         flat, column = table.ravel(), np.arange(n, dtype=np.intp)
-        out = np.empty(actions.shape, dtype=dtype)
-        for lo in range(0, actions.shape[0], block):
-            index = actions[lo:lo + block].astype(np.intp)
+
+        def mapped(actions: np.ndarray) -> np.ndarray:
+            index = actions.astype(np.intp)
             index += 1
             index *= n
             index += column
-            out[lo:lo + block] = np.take(flat, index)
-        return out
+            return np.take(flat, index)
+
+        return mapped
+
+    def original_actions(self, actions: np.ndarray, block: int = 32) -> np.ndarray:
+        """Local actions of ``product`` (u × n_states, -1 kept) as local actions of the
+        original product, ``block`` rows at a time (their flat indices stay in cache)."""
+        mapped = self.action_map(actions.dtype)
+        parts = [mapped(actions[lo:lo + block]) for lo in range(0, actions.shape[0], block)]
+        return np.concatenate(parts) if parts else mapped(actions)
 
 def drop_repeated_choices(product: ProductMDP) -> WithoutRepeats | None:
     """The product without the rows that repeat an earlier row of their state, or None when
