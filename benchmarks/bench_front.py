@@ -164,7 +164,7 @@ def main() -> None:
         print(f"note: the Storm column is skipped ({why})")
     header = (f"{'case':<6} {'order':<7} {'k':>2} {'vertices':>8} {'facets':>7} {'gap':>9} "
               f"{'sums':>6} {'prefc s':>8} {'cpu s':>6} {'before s':>8} {'cpu s':>6} "
-              f"{'x':>5} | {'Storm pts':>9} {'Storm s':>9} {'ratio':>7}")
+              f"{'x':>5} {'x cpu':>5} | {'Storm pts':>9} {'Storm s':>9} {'ratio':>7}")
     print(header)
     print("-" * len(header))
     before_tree = None
@@ -197,11 +197,12 @@ def main() -> None:
                 slack = max(front.gap, float(base["gap"])) + 1e-9
                 assert (front.values @ base["normals"].T - base["offsets"]).max() <= slack
                 assert (base["values"] @ front.normals.T - front.offsets).max() <= slack
-                before = f"{before_wall:>8.2f} {before_cpu:>6.2f} {before_wall / mine:>5.2f}"
+                before = (f"{before_wall:>8.2f} {before_cpu:>6.2f} {before_wall / mine:>5.2f} "
+                          f"{before_cpu / mine_cpu:>5.2f}")
             line = (f"{case:<6} {order:<7} {len(objectives):>2} {front.n_vertices:>8} "
                     f"{front.normals.shape[0]:>7} {front.gap:>9.1e} "
                     f"{front.stats['weights_solved']:>6} {mine:>8.2f} {mine_cpu:>6.2f} "
-                    f"{before:>21} | ")
+                    f"{before:>27} | ")
             if use_storm:
                 s = run_storm(product, compiled.pdfa, compiled.mdp, order, len(objectives),
                               args.storm_timeout)
@@ -218,7 +219,8 @@ def main() -> None:
             print(line, flush=True)
     print(f"\nprefc: exact front (certified to 1e-9 unless --epsilon), wall and CPU seconds; "
           f"before: the same front at revision {args.before} (same run, a child process); "
-          "x = before / prefc (wall; with --repeat the fastest of each); Storm: Pareto query, "
+          "x = before / prefc (wall; with --repeat the fastest of each), x cpu the same for CPU "
+          "seconds (steadier on a shared machine); Storm: Pareto query, "
           f"precision {PRECISION}, time = DRN parse/build + model checking (export excluded)")
 
 
