@@ -26,7 +26,8 @@ from prefc.planning.plan import make_plan  # noqa: E402
 from prefc.planning.policy import Policy  # noqa: E402
 from prefc.planning.product import ProductMDP, build_product  # noqa: E402
 from prefc.planning.simulate import simulate  # noqa: E402
-from prefc.planning.weighted import random_weights, solve  # noqa: E402
+from prefc.planning.weighted import solve  # noqa: E402
+from prefc.planning.weights import random_weights  # noqa: E402
 
 GARDEN = ROOT / "examples" / "garden.pref"
 TARGET = {"false": 5.0, "true": 10.0}

@@ -85,7 +85,8 @@ def prefc_child(index: int, weights: int, tmp: str) -> dict:
     from prefc.planning.objectives import membership, objective_sets
     from prefc.planning.plan import make_plan
     from prefc.planning.product import build_product
-    from prefc.planning.weighted import random_weights, solve
+    from prefc.planning.weighted import solve
+    from prefc.planning.weights import random_weights
 
     g = SIZES[index]
     out: dict = {}

@@ -43,7 +43,7 @@ def main() -> None:
     from prefc.export.prism import write_prism
     from prefc.planning.momdp import MOMDP
     from prefc.planning.product import build_product
-    from prefc.planning.weighted import random_weights
+    from prefc.planning.weights import random_weights
 
     storm.stormpy_module()
     rows: list[tuple[str, float, float, float, str]] = []

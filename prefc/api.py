@@ -37,7 +37,8 @@ from prefc.planning.policy import Policy, load_policy, outcome_distribution
 from prefc.planning.product import ProductMDP, build_product
 from prefc.planning.simulate import SimulationResult
 from prefc.planning.simulate import simulate as run_simulation
-from prefc.planning.weighted import SolveResult, check_weights, normalise, random_weights
+from prefc.planning.weighted import SolveResult
+from prefc.planning.weights import check_weights, normalise, random_weights
 
 __all__ = [
     "MOMDP",

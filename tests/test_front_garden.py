@@ -20,7 +20,8 @@ from prefc.planning.front import pareto_front
 from prefc.planning.objectives import membership, objective_sets
 from prefc.planning.plan import make_plan
 from prefc.planning.product import build_product
-from prefc.planning.weighted import random_weights, solve
+from prefc.planning.weighted import solve
+from prefc.planning.weights import random_weights
 from tests.conftest import EXAMPLES, ROOT
 
 REFERENCE = ROOT / "tests" / "data" / "fronts" / "garden_case1_fronts.npz"

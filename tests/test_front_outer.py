@@ -7,7 +7,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from prefc.planning.front import outer_bounds
-from prefc.planning.weighted import random_weights, solve
+from prefc.planning.weighted import solve
+from prefc.planning.weights import random_weights
 from tests.front_util import all_policy_values, small_momdp
 
 

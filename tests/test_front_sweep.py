@@ -12,7 +12,8 @@ from prefc.planning.backward import level_actions, level_values
 from prefc.planning.objectives import membership, objective_sets
 from prefc.planning.plan import make_plan
 from prefc.planning.product import build_product
-from prefc.planning.weighted import act_dtype, bellman, random_weights, solve, sweep
+from prefc.planning.weighted import act_dtype, bellman, solve, sweep
+from prefc.planning.weights import random_weights
 from tests.conftest import EXAMPLES
 
 

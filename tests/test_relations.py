@@ -9,7 +9,8 @@ from hypothesis import strategies as st
 
 from prefc.planning.plan import make_plan
 from prefc.planning.relations import MIN_SHARE, positive_equivalents, relations
-from prefc.planning.weighted import random_weights, solve, sweep
+from prefc.planning.weighted import solve, sweep
+from prefc.planning.weights import random_weights
 from tests.front_util import small_momdp
 
 # the garden's strong order: {p1}, {p1,p2}, {p1,p3}, {p1,p2,p3} over the nodes p1..p4

@@ -10,7 +10,8 @@ from prefc.compiler import Options, compile_file
 from prefc.planning.objectives import objective_sets
 from prefc.planning.product import build_product
 from prefc.planning.repeated import drop_repeated_choices
-from prefc.planning.weighted import random_weights, solve
+from prefc.planning.weighted import solve
+from prefc.planning.weights import random_weights
 from tests.conftest import EXAMPLES
 
 

@@ -16,7 +16,8 @@ from prefc.planning.objectives import objective_sets
 from prefc.planning.policy import Policy, load_policy
 from prefc.planning.product import build_product
 from prefc.planning.simulate import simulate, wilson
-from prefc.planning.weighted import random_weights, solve
+from prefc.planning.weighted import solve
+from prefc.planning.weights import random_weights
 from tests.conftest import EXAMPLES
 from tests.random_models import random_mdp, random_pdfa
 

@@ -17,7 +17,8 @@ from prefc.planning.evaluate import pareto_filter
 from prefc.planning.objectives import membership, objective_sets
 from prefc.planning.plan import improper_states, make_plan
 from prefc.planning.product import build_product
-from prefc.planning.weighted import random_weights, solve
+from prefc.planning.weighted import solve
+from prefc.planning.weights import random_weights
 from prefc.preference.pdfa import PDFA, GoalInfo
 from tests.conftest import EXAMPLES
 from tests.random_models import LETTERS, random_mdp, random_pdfa

@@ -22,7 +22,8 @@ from prefc.export.drn import product_to_drn_objectives
 from prefc.planning.evaluate import pareto_filter
 from prefc.planning.momdp import MOMDP
 from prefc.planning.policy import Policy, outcome_distribution
-from prefc.planning.weighted import SolveResult, check_weights
+from prefc.planning.weighted import SolveResult
+from prefc.planning.weights import check_weights
 
 
 class StormEngine(Engine):

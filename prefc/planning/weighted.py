@@ -33,10 +33,7 @@ from prefc.planning.objectives import membership
 from prefc.planning.plan import Level, Plan, improper_states, make_plan
 from prefc.planning.product import ProductMDP
 from prefc.planning.relations import positive_equivalents, relations
-from prefc.planning.weights import check_weights as check_weights
-from prefc.planning.weights import default_workers, pool
-from prefc.planning.weights import normalise as normalise
-from prefc.planning.weights import random_weights as random_weights
+from prefc.planning.weights import check_weights, default_workers, pool
 
 TOL = 1e-12  # relative to the weight sum: ties and residuals
 CHUNK = 64  # weight columns per backward pass (small keeps V in cache)
