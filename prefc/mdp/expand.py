@@ -37,6 +37,7 @@ from prefc.spec.model import (
 )
 from prefc.spec.values import CExpr, Env, EvalError, format_value
 
+FLOAT_EXACT = 1 << 52  # codes below this divide exactly as binary64
 EXACT_VALUES_LIMIT = 256  # more distinct values of a probability in one block: not exact
 Record = tuple[Command, Branch | None, np.ndarray, np.ndarray | None]
 
@@ -59,6 +60,33 @@ class Slots:
         return Slots(self.P[:, pos], self.D[:, pos], self.E[:, pos])
 
 
+class Columns(dict):
+    """A block's variable columns, each decoded from the state codes (or taken from the
+    parent block's) the first time an expression reads it."""
+
+    def __init__(self, decode_one, codes: np.ndarray | None = None,
+                 parent: Columns | None = None, idx: np.ndarray | None = None):
+        super().__init__()
+        self.decode_one, self.codes, self.parent, self.idx = decode_one, codes, parent, idx
+
+    def __missing__(self, name: str) -> np.ndarray:
+        if self.parent is not None:
+            col = self.parent[name][self.idx]
+        else:
+            col = self.decode_one(self.codes, name)
+        self[name] = col
+        return col
+
+
+class BlockEnv(Env):
+    """An :class:`Env` whose columns are decoded lazily (:class:`Columns`)."""
+
+    def take(self, idx: np.ndarray) -> Env:
+        cols = self.cols
+        assert isinstance(cols, Columns)
+        return BlockEnv(int(idx.shape[0]), Columns(cols.decode_one, parent=cols, idx=idx))
+
+
 class Expander:
     """Expands blocks of state codes; reports diagnostics to ``reporter``.
 
@@ -74,10 +102,15 @@ class Expander:
         self.reporter = reporter
         self.record: list[Record] | None = None
         self.names = [v.name for v in model.variables]
+        self.position = {n: i for i, n in enumerate(self.names)}
         self.lo = np.array([v.lo for v in model.variables], dtype=np.int64)
         self.radix = np.array([v.radix for v in model.variables], dtype=np.int64)
         self.mult = np.array([v.mult for v in model.variables], dtype=np.int64)
         self.space = int(self.mult[0] * self.radix[0]) if len(self.mult) else 1
+        self.lo_i, self.radix_i, self.mult_i = (a.tolist() for a in (self.lo, self.radix,
+                                                                     self.mult))
+        self.radix_f, self.mult_f = ([float(x) for x in a] for a in (self.radix_i,
+                                                                     self.mult_i))
         self.reported: set[tuple[str, int]] = set()
         self.found = False
         self.exact_ok = True
@@ -93,13 +126,37 @@ class Expander:
 
     # -- codes <-> valuations
     def decode(self, codes: np.ndarray) -> np.ndarray:
+        """The valuations (one row per state) of the codes ``codes``."""
         if not len(self.mult):
             return np.zeros((len(codes), 0), dtype=np.int64)
-        return (codes[:, None] // self.mult[None, :]) % self.radix[None, :] + self.lo[None, :]
+        out = np.empty((len(self.mult), len(codes)), dtype=np.int64)
+        if self.space <= FLOAT_EXACT:  # float division is exact here, and much faster
+            q = codes.astype(np.float64)
+            for i in range(len(self.mult) - 1, -1, -1):
+                r = float(self.radix[i])
+                qq = np.floor(q / r)
+                out[i] = q - qq * r
+                q = qq
+        else:
+            q = codes
+            for i in range(len(self.mult) - 1, -1, -1):
+                q, out[i] = np.divmod(q, self.radix[i])
+        return out.T + self.lo[None, :]
+
+    def decode_one(self, codes: np.ndarray, name: str) -> np.ndarray:
+        """The column of variable ``name`` of the states ``codes``."""
+        i = self.position[name]
+        m, r = self.mult_f[i], self.radix_f[i]
+        if self.space <= FLOAT_EXACT:
+            q = np.floor(codes / m) if m != 1 else codes.astype(np.float64)
+            if i:
+                q = q - np.floor(q / r) * r
+            return q.astype(np.int64) + self.lo_i[i]
+        q = codes // self.mult_i[i] if m != 1 else codes
+        return (q % self.radix_i[i] if i else q) + self.lo_i[i]
 
     def env(self, codes: np.ndarray) -> Env:
-        vals = self.decode(codes)
-        return Env(len(codes), {n: vals[:, i] for i, n in enumerate(self.names)})
+        return BlockEnv(len(codes), Columns(self.decode_one, codes))
 
     def describe(self, env: Env, j: int) -> str:
         parts = []
@@ -223,7 +280,7 @@ class Expander:
             self.exact_ok = False
             return
         for j in first.tolist():
-            vals = {name: int(col[j]) for name, col in env.cols.items()}
+            vals = {name: int(env.cols[name][j]) for name in self.names}
             try:
                 exact = Fraction(br.prob.exact(vals))
             except (EvalError, ValueError, ZeroDivisionError, OverflowError):
