@@ -12,9 +12,11 @@ import pytest
 from hypothesis import given, settings
 
 import prefc.mdp.build as build_module
+import prefc.mdp.expand as expand_module
 import prefc.mdp.explore as explore_module
 import prefc.mdp.graph_explore as graph_module
 from prefc.base.diagnostics import PrefcError
+from prefc.compiler import Options, compile_file
 from prefc.mdp.explicit import ExplicitMDP
 
 from .mdp_util import build
@@ -82,9 +84,12 @@ def assert_same(a: ExplicitMDP, b: ExplicitMDP) -> None:
     assert (a.letters == b.letters).all() and a.alphabet == b.alphabet
 
 
-@pytest.fixture(params=["default", "speculate-early", "sparse-small-chunks"])
+@pytest.fixture(params=["default", "speculate-early", "sparse-small-chunks", "tables-at-once"])
 def settings_(request, monkeypatch):
-    """Speculation from the first batch on, and the sorted index with tiny chunks."""
+    """Speculation from the first batch on, the sorted index with tiny chunks, and every
+    command tabulated from its first block on."""
+    if request.param == "tables-at-once":
+        monkeypatch.setattr(expand_module, "TABLE_AFTER", 0)
     if request.param == "speculate-early":
         monkeypatch.setattr(graph_module, "SPEC_AFTER", 0)
         monkeypatch.setattr(graph_module, "SPEC_START", 8)
@@ -234,3 +239,42 @@ def test_an_abandoned_speculation_keeps_the_bfs_numbering(monkeypatch) -> None:
     graph, ref = both(ABANDONED, monkeypatch)
     assert_same(graph, ref)
     assert graph.n_states == 3  # two states and s⊥
+
+
+PRISM = Path(__file__).resolve().parent / "data" / "prism"
+
+
+@pytest.mark.parametrize(("name", "defines"), [
+    ("coin2.nm", {"K": "4"}), ("zeroconf.nm", {"reset": "true", "N": "20", "K": "2", "err": "0"}),
+    ("wlan0.nm", {"TRANS_TIME_MAX": "10"}), ("firewire_abst.nm", {"delay": "3", "fast": "0.5"}),
+    ("leader3.nm", {}), ("csma2_2.nm", {}), ("phil_lss3.nm", {"K": "3"}),
+])
+def test_tabulated_commands_give_the_expressions_mdp(name, defines, monkeypatch) -> None:
+    """Commands read from their tables (from the first block on) and evaluated from their
+    expressions (never tabulated) give the same MDP, PRISM's models nobody here wrote."""
+    mdps = []
+    for after in (0, 10**9):
+        with monkeypatch.context() as m:
+            m.setattr(expand_module, "TABLE_AFTER", after)
+            mdps.append(compile_file(PRISM / name, Options(overrides=dict(defines))).mdp)
+    assert_same(*mdps)
+
+
+def test_a_tabulated_command_is_one_gather(monkeypatch) -> None:
+    """The deep chain's commands get tables (x reads 3001 valuations), and a table marks
+    where an update would leave the range: there the block is evaluated and reported."""
+    built = []
+    real = expand_module.build_table
+
+    def recording(model, cmd):
+        table = real(model, cmd)
+        built.append(table)
+        return table
+
+    monkeypatch.setattr(expand_module, "build_table", recording)
+    build(DEEP)
+    step = next(t for t in built if t is not None and t.D.shape[0] == 1 and t.D.any())
+    assert step.P.shape == (1, 3001) and step.names == ("x",)
+    assert (step.D[0] == 1).all() and step.bad is not None and step.bad.tolist() == (
+        [False] * 3000 + [True])  # x' = 3001 is out of range (where the guard is false)
+    assert step.guard.tolist() == [True] * 3000 + [False]

@@ -17,15 +17,15 @@ the explorer (:mod:`prefc.mdp.explore`) may group states into blocks as it likes
 
 from __future__ import annotations
 
-import itertools
 import math
-from dataclasses import dataclass
 from fractions import Fraction
 
 import numpy as np
 
 from prefc.base.diagnostics import Label, Reporter
 from prefc.base.source import Span
+from prefc.mdp.combine import Slots, enabled_pairs, gather_slots
+from prefc.mdp.tables import TABLE_AFTER, CommandTable, build_table
 from prefc.spec.model import (
     END_ACTION,
     PROB_TOLERANCE,
@@ -40,24 +40,6 @@ from prefc.spec.values import CExpr, Env, EvalError, format_value
 FLOAT_EXACT = 1 << 52  # codes below this divide exactly as binary64
 EXACT_VALUES_LIMIT = 256  # more distinct values of a probability in one block: not exact
 Record = tuple[Command, Branch | None, np.ndarray, np.ndarray | None]
-
-
-def distinct_ints(a: np.ndarray) -> np.ndarray:
-    """The sorted distinct values of an int array."""
-    s = np.sort(a)
-    return s[np.concatenate([[True], s[1:] != s[:-1]])] if len(s) else s
-
-
-@dataclass
-class Slots:
-    """A module's outcome distribution on a block of states: K slots x n states."""
-
-    P: np.ndarray  # float64 (K, n)
-    D: np.ndarray  # int64 (K, n): change of the state code
-    E: np.ndarray  # bool (K, n): goes to s⊥
-
-    def take(self, pos: np.ndarray) -> Slots:
-        return Slots(self.P[:, pos], self.D[:, pos], self.E[:, pos])
 
 
 class Columns(dict):
@@ -115,6 +97,8 @@ class Expander:
         self.found = False
         self.exact_ok = True
         self.dens = [1] * len(model.modules)
+        self.tables: dict[int, CommandTable | None] = {}
+        self.uses: dict[int, int] = {}
         fan = 0
         for ai in range(len(model.actions)):
             k = 1
@@ -250,7 +234,6 @@ class Expander:
 
     def _check_prob(self, br: Branch, p: np.ndarray, env: Env, cmd: Command,
                     rows: np.ndarray) -> None:
-        mod = cmd.module
         assert br.prob is not None
         bad = ~np.isfinite(p)
         if bad.any():
@@ -267,6 +250,14 @@ class Expander:
         if neg.any():
             j = int(np.argmax(neg))
             self.report("E0503", f"the probability is negative ({p[j]:.12g})", br.prob.span, env, j)
+        self._exactness(br, p, env, cmd, rows)
+
+    def _exactness(self, br: Branch, p: np.ndarray, env: Env, cmd: Command,
+                   rows: np.ndarray) -> None:
+        """Account for the values of ``br``'s probability (a common denominator per module),
+        or record them (:attr:`record`)."""
+        mod = cmd.module
+        assert br.prob is not None
         if not self.exact_ok:
             return
         if self.record is not None:
@@ -293,10 +284,61 @@ class Expander:
         if self.dens[mod] > 10**9:
             self.exact_ok = False
 
+    # -- tabulated commands (prefc.mdp.tables)
+    def _table(self, cmd: Command) -> CommandTable | None:
+        """``cmd``'s table, built once the command has been evaluated in a few blocks."""
+        key = id(cmd)
+        if key in self.tables:
+            return self.tables[key]
+        uses = self.uses.get(key, 0) + 1
+        self.uses[key] = uses
+        if uses <= TABLE_AFTER:
+            return None
+        table = self.tables[key] = build_table(self.m, cmd)
+        return table
+
+    @staticmethod
+    def _key(env: Env, t: CommandTable) -> np.ndarray:
+        """Each state's index into ``t`` (cached on the block)."""
+        ck = ("table key", t.vars)
+        got = env.cache.get(ck)
+        if got is None:
+            got = None
+            for name, lo, stride in zip(t.names, t.los, t.strides, strict=True):
+                part = env.cols[name] - lo
+                if stride != 1:
+                    part = part * stride
+                got = part if got is None else got + part
+            if got is None:
+                got = np.zeros(env.n, dtype=np.int64)
+            env.cache[ck] = got
+        return got
+
+    def slots(self, cmd: Command, env: Env, idx: np.ndarray) -> Slots:
+        """``cmd`` on the states at positions ``idx`` of ``env`` (from its table if it has
+        one and nothing there needs reporting, else from its expressions)."""
+        t = self.tables.get(id(cmd))
+        if t is not None:
+            k = self._key(env, t)[idx]
+            if t.bad is None or not t.bad[k].any():
+                P, D, E = t.P[:, k], t.D[:, k], t.E[:, k]
+                sub = None
+                for j, br in enumerate(cmd.branches):
+                    if br.prob is not None and self.exact_ok:
+                        sub = env.take(idx) if sub is None else sub
+                        self._exactness(br, P[j], sub, cmd, idx)
+                return Slots(P, D, E)
+        return self.command_slots(cmd, env.take(idx), idx)
+
     def _guard(self, cmd: Command, env: Env, active: np.ndarray) -> np.ndarray:
         """Where ``cmd`` is enabled among the active states (its guard needed only there)."""
         if cmd.guard.type == "error":
             return active & False
+        t = self._table(cmd)
+        if t is not None:
+            k = self._key(env, t)
+            if t.guard_bad is None or not (t.guard_bad[k] & active).any():
+                return t.guard[k] & active
         g, failed = self.eval(cmd.guard, env, active)
         g = g & active
         return g if failed is None else g & ~failed
@@ -332,105 +374,10 @@ class Expander:
             idx = np.flatnonzero(g)
             if not len(idx):
                 continue
-            s = self.command_slots(c, env.take(idx), idx)
+            s = self.slots(c, env, idx)
             k = s.P.shape[0]
             P[:, idx] = 0.0
             P[:k, idx], D[:k, idx], E[:k, idx] = s.P, s.D, s.E
-        return Slots(P, D, E)
-
-    @staticmethod
-    def _pairs(cmd_lists: list[list[Command]], per_cmd: dict, active: np.ndarray
-               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The enabled (state, combination) pairs of one command per synchronising module:
-        ``(state, choice, rank)`` sorted by combination (``itertools.product`` order), then
-        state; ``choice[j]`` is the command index of module j, ``rank`` the combination's
-        number among those enabled somewhere. Only enabled (state, command) pairs are joined,
-        so the cost follows the enabled combinations, not the product of the command counts."""
-        n = len(active)
-        sizes = [len(lst) for lst in cmd_lists]
-        if math.prod(sizes) >= 1 << 62:  # too many to number: one combination at a time
-            states, choices = [], []
-            for combo in itertools.product(*(range(k) for k in sizes)):
-                mask = active.copy()
-                for lst, k in zip(cmd_lists, combo, strict=True):
-                    mask &= per_cmd[id(lst[k])][0]
-                idx = np.flatnonzero(mask)
-                if len(idx):
-                    states.append(idx)
-                    choices.append(np.repeat(np.array(combo, np.int64)[:, None], len(idx), 1))
-            if not states:
-                return (np.empty(0, np.int64), np.empty((len(sizes), 0), np.int64),
-                        np.empty(0, np.int64))
-            lens = [len(x) for x in states]
-            return (np.concatenate(states), np.concatenate(choices, axis=1),
-                    np.repeat(np.arange(len(states)), lens))
-        if len(cmd_lists) == 1:  # one module (e.g. PRISM's unlabelled commands): no join
-            parts = [(k, per_cmd[id(c)][1]) for k, c in enumerate(cmd_lists[0])]
-            parts = [(k, idx) for k, idx in parts if len(idx)]
-            if not parts:
-                return (np.empty(0, np.int64), np.empty((1, 0), np.int64),
-                        np.empty(0, np.int64))
-            lens = [len(idx) for _, idx in parts]
-            return (np.concatenate([idx for _, idx in parts]),
-                    np.repeat(np.array([k for k, _ in parts], np.int64), lens)[None, :],
-                    np.repeat(np.arange(len(parts)), lens))
-        state = np.flatnonzero(active)
-        code = np.zeros(len(state), dtype=np.int64)
-        for lst, size in zip(cmd_lists, sizes, strict=True):
-            guards = np.array([per_cmd[id(c)][0] for c in lst])  # (commands, states)
-            at_state, at_cmd = np.nonzero(guards.T)  # the enabled pairs, by state
-            per_state = np.bincount(at_state, minlength=n)
-            count = per_state[state]
-            first = (np.cumsum(per_state) - per_state)[state]
-            reps = np.repeat(np.arange(len(state)), count)
-            offset = np.arange(len(reps)) - np.repeat(np.cumsum(count) - count, count)
-            state, code = state[reps], code[reps] * size + at_cmd[first[reps] + offset]
-        order = np.lexsort((state, code))
-        state, code = state[order], code[order]
-        rank = np.cumsum(np.concatenate([[False], code[1:] != code[:-1]])) if len(code) \
-            else code
-        choice = np.empty((len(sizes), len(code)), dtype=np.int64)
-        rest = code
-        for j in range(len(sizes) - 1, -1, -1):
-            choice[j], rest = rest % sizes[j], rest // sizes[j]
-        return state, choice, rank
-
-    @staticmethod
-    def _gather(cmds: list[Command], choice: np.ndarray, state: np.ndarray, per_cmd: dict,
-                record: list | None, whole: bool) -> Slots:
-        """One module's slots on the pairs: each pair's command's distribution at its state
-        (padded with zero-probability slots to the module's most branches). ``whole``: the
-        pairs of a command are all its states (the module synchronises with no other)."""
-        used = distinct_ints(choice)
-        K = max(per_cmd[id(cmds[k])][2].P.shape[0] for k in used.tolist())
-        n = len(state)
-        if len(used) == 1:
-            _, gidx, slots = per_cmd[id(cmds[int(used[0])])]
-            if record is not None:
-                record.append((cmds[int(used[0])], None, state, None))
-            same = whole or np.array_equal(gidx, state)  # the pairs: the command's states
-            return slots if same else slots.take(np.searchsorted(gidx, state))
-        P = np.zeros((K, n))
-        D = np.zeros((K, n), dtype=np.int64)
-        E = np.zeros((K, n), dtype=bool)
-        if whole:  # the pairs come command by command already
-            order = np.arange(n)
-            bounds = np.searchsorted(choice, np.append(used, used[-1] + 1))
-        else:
-            order = np.argsort(choice, kind="stable")
-            bounds = np.searchsorted(choice[order], np.append(used, used[-1] + 1))
-        for i, k in enumerate(used.tolist()):
-            sel = order[bounds[i]:bounds[i + 1]]
-            _, gidx, slots = per_cmd[id(cmds[k])]
-            if record is not None:
-                record.append((cmds[k], None, state[sel], None))
-            kc = slots.P.shape[0]
-            if whole:
-                P[:kc, sel], D[:kc, sel], E[:kc, sel] = slots.P, slots.D, slots.E
-                continue
-            pos = np.searchsorted(gidx, state[sel])
-            P[:kc, sel], D[:kc, sel], E[:kc, sel] = (slots.P[:, pos], slots.D[:, pos],
-                                                     slots.E[:, pos])
         return Slots(P, D, E)
 
     # -- expand a block of states: rows (state, group) and their merged successors
@@ -471,7 +418,7 @@ class Expander:
                     lst.append(c)
                     per_cmd[id(c)] = (g, np.flatnonzero(g), None)
                 cmd_lists.append(lst)
-            state, choice, rank = self._pairs(cmd_lists, per_cmd, active)
+            state, choice, rank = enabled_pairs(cmd_lists, per_cmd, active)
             if not len(state):
                 continue
             n_combos = int(rank[-1]) + 1
@@ -485,8 +432,8 @@ class Expander:
                 c = cmd_lists[j][k]
                 g, gidx, slots = per_cmd[id(c)]
                 if slots is None:
-                    per_cmd[id(c)] = (g, gidx, self.command_slots(c, env.take(gidx), gidx))
-            slot_sets = [self._gather(cmd_lists[j], choice[j], state, per_cmd,
+                    per_cmd[id(c)] = (g, gidx, self.slots(c, env, gidx))
+            slot_sets = [gather_slots(cmd_lists[j], choice[j], state, per_cmd,
                                       record=self.record, whole=len(cmd_lists) == 1)
                          for j in range(len(cmd_lists))]
             for mi, mod in enumerate(m.modules):

@@ -1,0 +1,125 @@
+"""Joining the commands of synchronising modules on a block of states (DESIGN.md §3):
+the enabled (state, combination) pairs of an action, and each module's outcome distribution
+(:class:`Slots`) on those pairs."""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from prefc.spec.model import Command
+
+
+def distinct_ints(a: np.ndarray) -> np.ndarray:
+    """The sorted distinct values of an int array."""
+    s = np.sort(a)
+    return s[np.concatenate([[True], s[1:] != s[:-1]])] if len(s) else s
+
+
+@dataclass
+class Slots:
+    """A module's outcome distribution on a block of states: K slots x n states."""
+
+    P: np.ndarray  # float64 (K, n)
+    D: np.ndarray  # int64 (K, n): change of the state code
+    E: np.ndarray  # bool (K, n): goes to s⊥
+
+    def take(self, pos: np.ndarray) -> Slots:
+        return Slots(self.P[:, pos], self.D[:, pos], self.E[:, pos])
+
+
+def enabled_pairs(cmd_lists: list[list[Command]], per_cmd: dict, active: np.ndarray
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The enabled (state, combination) pairs of one command per synchronising module:
+    ``(state, choice, rank)`` sorted by combination (``itertools.product`` order), then
+    state; ``choice[j]`` is the command index of module j, ``rank`` the combination's
+    number among those enabled somewhere. Only enabled (state, command) pairs are joined,
+    so the cost follows the enabled combinations, not the product of the command counts."""
+    n = len(active)
+    sizes = [len(lst) for lst in cmd_lists]
+    if math.prod(sizes) >= 1 << 62:  # too many to number: one combination at a time
+        states, choices = [], []
+        for combo in itertools.product(*(range(k) for k in sizes)):
+            mask = active.copy()
+            for lst, k in zip(cmd_lists, combo, strict=True):
+                mask &= per_cmd[id(lst[k])][0]
+            idx = np.flatnonzero(mask)
+            if len(idx):
+                states.append(idx)
+                choices.append(np.repeat(np.array(combo, np.int64)[:, None], len(idx), 1))
+        if not states:
+            return (np.empty(0, np.int64), np.empty((len(sizes), 0), np.int64),
+                    np.empty(0, np.int64))
+        lens = [len(x) for x in states]
+        return (np.concatenate(states), np.concatenate(choices, axis=1),
+                np.repeat(np.arange(len(states)), lens))
+    if len(cmd_lists) == 1:  # one module (e.g. PRISM's unlabelled commands): no join
+        parts = [(k, per_cmd[id(c)][1]) for k, c in enumerate(cmd_lists[0])]
+        parts = [(k, idx) for k, idx in parts if len(idx)]
+        if not parts:
+            return (np.empty(0, np.int64), np.empty((1, 0), np.int64),
+                    np.empty(0, np.int64))
+        lens = [len(idx) for _, idx in parts]
+        return (np.concatenate([idx for _, idx in parts]),
+                np.repeat(np.array([k for k, _ in parts], np.int64), lens)[None, :],
+                np.repeat(np.arange(len(parts)), lens))
+    state = np.flatnonzero(active)
+    code = np.zeros(len(state), dtype=np.int64)
+    for lst, size in zip(cmd_lists, sizes, strict=True):
+        guards = np.array([per_cmd[id(c)][0] for c in lst])  # (commands, states)
+        at_state, at_cmd = np.nonzero(guards.T)  # the enabled pairs, by state
+        per_state = np.bincount(at_state, minlength=n)
+        count = per_state[state]
+        first = (np.cumsum(per_state) - per_state)[state]
+        reps = np.repeat(np.arange(len(state)), count)
+        offset = np.arange(len(reps)) - np.repeat(np.cumsum(count) - count, count)
+        state, code = state[reps], code[reps] * size + at_cmd[first[reps] + offset]
+    order = np.lexsort((state, code))
+    state, code = state[order], code[order]
+    rank = np.cumsum(np.concatenate([[False], code[1:] != code[:-1]])) if len(code) \
+        else code
+    choice = np.empty((len(sizes), len(code)), dtype=np.int64)
+    rest = code
+    for j in range(len(sizes) - 1, -1, -1):
+        choice[j], rest = rest % sizes[j], rest // sizes[j]
+    return state, choice, rank
+
+def gather_slots(cmds: list[Command], choice: np.ndarray, state: np.ndarray, per_cmd: dict,
+                 record: list | None, whole: bool) -> Slots:
+    """One module's slots on the pairs: each pair's command's distribution at its state
+    (padded with zero-probability slots to the module's most branches). ``whole``: the
+    pairs of a command are all its states (the module synchronises with no other)."""
+    used = distinct_ints(choice)
+    K = max(per_cmd[id(cmds[k])][2].P.shape[0] for k in used.tolist())
+    n = len(state)
+    if len(used) == 1:
+        _, gidx, slots = per_cmd[id(cmds[int(used[0])])]
+        if record is not None:
+            record.append((cmds[int(used[0])], None, state, None))
+        same = whole or np.array_equal(gidx, state)  # the pairs: the command's states
+        return slots if same else slots.take(np.searchsorted(gidx, state))
+    P = np.zeros((K, n))
+    D = np.zeros((K, n), dtype=np.int64)
+    E = np.zeros((K, n), dtype=bool)
+    if whole:  # the pairs come command by command already
+        order = np.arange(n)
+        bounds = np.searchsorted(choice, np.append(used, used[-1] + 1))
+    else:
+        order = np.argsort(choice, kind="stable")
+        bounds = np.searchsorted(choice[order], np.append(used, used[-1] + 1))
+    for i, k in enumerate(used.tolist()):
+        sel = order[bounds[i]:bounds[i + 1]]
+        _, gidx, slots = per_cmd[id(cmds[k])]
+        if record is not None:
+            record.append((cmds[k], None, state[sel], None))
+        kc = slots.P.shape[0]
+        if whole:
+            P[:kc, sel], D[:kc, sel], E[:kc, sel] = slots.P, slots.D, slots.E
+            continue
+        pos = np.searchsorted(gidx, state[sel])
+        P[:kc, sel], D[:kc, sel], E[:kc, sel] = (slots.P[:, pos], slots.D[:, pos],
+                                                 slots.E[:, pos])
+    return Slots(P, D, E)
