@@ -278,3 +278,22 @@ def test_a_tabulated_command_is_one_gather(monkeypatch) -> None:
     assert (step.D[0] == 1).all() and step.bad is not None and step.bad.tolist() == (
         [False] * 3000 + [True])  # x' = 3001 is out of range (where the guard is false)
     assert step.guard.tolist() == [True] * 3000 + [False]
+
+
+def test_the_hashed_code_index_maps_every_code_it_was_given() -> None:
+    """The sparse index (a hash table probed for whole arrays) against a dict: codes added
+    in batches of any size (through several resizes), looked up with codes never added."""
+    rng = np.random.default_rng(7)
+    index = graph_module.CodeIndex(1 << 60, 0)
+    ref: dict[int, int] = {}
+    for _ in range(40):
+        batch = np.unique(rng.integers(0, 1 << 59, int(rng.integers(1, 4000))))
+        batch = batch[[c not in ref for c in batch.tolist()]]
+        rng.shuffle(batch)
+        ids = np.arange(len(ref), len(ref) + len(batch))
+        index.add(batch, ids)
+        ref.update(zip(batch.tolist(), ids.tolist(), strict=True))
+        probe = np.concatenate([batch[:200], rng.integers(0, 1 << 59, 200),
+                                np.array(list(ref)[:100])])
+        assert index.lookup(probe).tolist() == [ref.get(c, -1) for c in probe.tolist()]
+    assert 2 * len(ref) <= len(index.keys)

@@ -115,17 +115,18 @@ class Expander:
             return np.zeros((len(codes), 0), dtype=np.int64)
         out = np.empty((len(self.mult), len(codes)), dtype=np.int64)
         if self.space <= FLOAT_EXACT:  # float division is exact here, and much faster
-            q = codes.astype(np.float64)
+            q, qq, rest = codes.astype(np.float64), np.empty(len(codes)), np.empty(len(codes))
             for i in range(len(self.mult) - 1, -1, -1):
-                r = float(self.radix[i])
-                qq = np.floor(q / r)
-                out[i] = q - qq * r
-                q = qq
+                r = self.radix_f[i]
+                np.floor(np.divide(q, r, out=qq), out=qq)
+                out[i] = np.subtract(q, np.multiply(qq, r, out=rest), out=rest)
+                q, qq = qq, q
         else:
             q = codes
             for i in range(len(self.mult) - 1, -1, -1):
                 q, out[i] = np.divmod(q, self.radix[i])
-        return out.T + self.lo[None, :]
+        out += self.lo[:, None]
+        return out.T
 
     def decode_one(self, codes: np.ndarray, name: str) -> np.ndarray:
         """The column of variable ``name`` of the states ``codes``."""
