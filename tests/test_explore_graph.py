@@ -260,24 +260,24 @@ def test_tabulated_commands_give_the_expressions_mdp(name, defines, monkeypatch)
     assert_same(*mdps)
 
 
-def test_a_tabulated_command_is_one_gather(monkeypatch) -> None:
-    """The deep chain's commands get tables (x reads 3001 valuations), and a table marks
-    where an update would leave the range: there the block is evaluated and reported."""
+def test_a_tabulated_action_is_one_gather(monkeypatch) -> None:
+    """The deep chain's actions get stacked tables (x has 3001 valuations), and a table
+    marks where an update would leave the range: there the block is evaluated and reported."""
     built = []
-    real = expand_module.build_table
+    real = expand_module.build_stack
 
-    def recording(model, cmd):
-        table = real(model, cmd)
+    def recording(model, cmds):
+        table = real(model, cmds)
         built.append(table)
         return table
 
-    monkeypatch.setattr(expand_module, "build_table", recording)
+    monkeypatch.setattr(expand_module, "build_stack", recording)
     build(DEEP)
-    step = next(t for t in built if t is not None and t.D.shape[0] == 1 and t.D.any())
-    assert step.P.shape == (1, 3001) and step.names == ("x",)
-    assert (step.D[0] == 1).all() and step.bad is not None and step.bad.tolist() == (
-        [False] * 3000 + [True])  # x' = 3001 is out of range (where the guard is false)
-    assert step.guard.tolist() == [True] * 3000 + [False]
+    step = next(t for t in built if t is not None and t.D.any())
+    assert step.P.shape == (3001, 1) and step.names == ("x",) and step.const
+    assert (step.D[:, 0] == 1).all() and step.bad is not None and step.bad.tolist() == [
+        [False] * 3000 + [True]]  # x' = 3001 is out of range (where the guard is false)
+    assert step.guard.tolist() == [[True] * 3000 + [False]]
 
 
 def test_the_hashed_code_index_maps_every_code_it_was_given() -> None:

@@ -38,7 +38,6 @@ def enabled_pairs(cmd_lists: list[list[Command]], per_cmd: dict, active: np.ndar
     state; ``choice[j]`` is the command index of module j, ``rank`` the combination's
     number among those enabled somewhere. Only enabled (state, command) pairs are joined,
     so the cost follows the enabled combinations, not the product of the command counts."""
-    n = len(active)
     sizes = [len(lst) for lst in cmd_lists]
     if math.prod(sizes) >= 1 << 62:  # too many to number: one combination at a time
         states, choices = [], []
@@ -66,11 +65,20 @@ def enabled_pairs(cmd_lists: list[list[Command]], per_cmd: dict, active: np.ndar
         return (np.concatenate([idx for _, idx in parts]),
                 np.repeat(np.array([k for k, _ in parts], np.int64), lens)[None, :],
                 np.repeat(np.arange(len(parts)), lens))
+    return joined_pairs([np.array([per_cmd[id(c)][0] for c in lst]) for lst in cmd_lists],
+                        active)
+
+
+def joined_pairs(guards: list[np.ndarray], active: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`enabled_pairs` of several modules from each module's (commands, states)
+    matrix of where its commands are enabled."""
+    n = len(active)
+    sizes = [g.shape[0] for g in guards]
     state = np.flatnonzero(active)
     code = np.zeros(len(state), dtype=np.int64)
-    for lst, size in zip(cmd_lists, sizes, strict=True):
-        guards = np.array([per_cmd[id(c)][0] for c in lst])  # (commands, states)
-        at_state, at_cmd = np.nonzero(guards.T)  # the enabled pairs, by state
+    for g, size in zip(guards, sizes, strict=True):
+        at_state, at_cmd = np.nonzero(g.T)  # the enabled pairs, by state
         per_state = np.bincount(at_state, minlength=n)
         count = per_state[state]
         first = (np.cumsum(per_state) - per_state)[state]

@@ -25,7 +25,8 @@ import numpy as np
 from prefc.base.diagnostics import Label, Reporter
 from prefc.base.source import Span
 from prefc.mdp.combine import Slots, enabled_pairs, gather_slots
-from prefc.mdp.tables import TABLE_AFTER, CommandTable, build_table
+from prefc.mdp.stacked import stacked_choices
+from prefc.mdp.tables import TABLE_AFTER, CommandTable, StackTable, build_stack, build_table
 from prefc.spec.model import (
     END_ACTION,
     PROB_TOLERANCE,
@@ -98,7 +99,8 @@ class Expander:
         self.exact_ok = True
         self.dens = [1] * len(model.modules)
         self.tables: dict[int, CommandTable | None] = {}
-        self.uses: dict[int, int] = {}
+        self.uses: dict[object, int] = {}
+        self.stacks: dict[tuple[int, int], StackTable | None] = {}
         fan = 0
         for ai in range(len(model.actions)):
             k = 1
@@ -251,9 +253,9 @@ class Expander:
         if neg.any():
             j = int(np.argmax(neg))
             self.report("E0503", f"the probability is negative ({p[j]:.12g})", br.prob.span, env, j)
-        self._exactness(br, p, env, cmd, rows)
+        self.account(br, p, env, cmd, rows)
 
-    def _exactness(self, br: Branch, p: np.ndarray, env: Env, cmd: Command,
+    def account(self, br: Branch, p: np.ndarray, env: Env, cmd: Command,
                    rows: np.ndarray) -> None:
         """Account for the values of ``br``'s probability (a common denominator per module),
         or record them (:attr:`record`)."""
@@ -298,8 +300,20 @@ class Expander:
         table = self.tables[key] = build_table(self.m, cmd)
         return table
 
+    def stack(self, mi: int, ai: int) -> StackTable | None:
+        """Module ``mi``'s stacked table for action ``ai``, built after a few blocks."""
+        key = (mi, ai)
+        if key in self.stacks:
+            return self.stacks[key]
+        uses = self.uses.get(key, 0) + 1
+        self.uses[key] = uses
+        if uses <= TABLE_AFTER:
+            return None
+        table = self.stacks[key] = build_stack(self.m, self.m.modules[mi].sync[ai])
+        return table
+
     @staticmethod
-    def _key(env: Env, t: CommandTable) -> np.ndarray:
+    def table_key(env: Env, t: CommandTable | StackTable) -> np.ndarray:
         """Each state's index into ``t`` (cached on the block)."""
         ck = ("table key", t.vars)
         got = env.cache.get(ck)
@@ -320,14 +334,14 @@ class Expander:
         one and nothing there needs reporting, else from its expressions)."""
         t = self.tables.get(id(cmd))
         if t is not None:
-            k = self._key(env, t)[idx]
+            k = self.table_key(env, t)[idx]
             if t.bad is None or not t.bad[k].any():
                 P, D, E = t.P[:, k], t.D[:, k], t.E[:, k]
                 sub = None
                 for j, br in enumerate(cmd.branches):
                     if br.prob is not None and self.exact_ok:
                         sub = env.take(idx) if sub is None else sub
-                        self._exactness(br, P[j], sub, cmd, idx)
+                        self.account(br, P[j], sub, cmd, idx)
                 return Slots(P, D, E)
         return self.command_slots(cmd, env.take(idx), idx)
 
@@ -337,7 +351,7 @@ class Expander:
             return active & False
         t = self._table(cmd)
         if t is not None:
-            k = self._key(env, t)
+            k = self.table_key(env, t)
             if t.guard_bad is None or not (t.guard_bad[k] & active).any():
                 return t.guard[k] & active
         g, failed = self.eval(cmd.guard, env, active)
@@ -381,6 +395,18 @@ class Expander:
             P[:k, idx], D[:k, idx], E[:k, idx] = s.P, s.D, s.E
         return Slots(P, D, E)
 
+    @staticmethod
+    def _entries(parts: list[list[np.ndarray]], group_action: list[int], ai: int,
+                 state: np.ndarray, rank: np.ndarray, n_combos: int, P: np.ndarray,
+                 D: np.ndarray, E: np.ndarray) -> None:
+        """Append an action's transition entries (state, group, successor, probability)."""
+        kk, jj = np.nonzero(P > 0)
+        parts[0].append(state[jj])
+        parts[1].append(len(group_action) + rank[jj])
+        parts[2].append(np.where(E[kk, jj], -1, D[kk, jj]))
+        parts[3].append(P[kk, jj])
+        group_action.extend([ai] * n_combos)
+
     # -- expand a block of states: rows (state, group) and their merged successors
     def expand(self, codes: np.ndarray):
         """The choices of the states ``codes``: ``(row_state, row_action, indptr, succ, prob,
@@ -404,12 +430,21 @@ class Expander:
             for mi, mod in enumerate(m.modules)
             if mod.env and len(mod.sync) < n_act
         }
-        st_parts, grp_parts, succ_parts, prob_parts = [], [], [], []
+        parts: list[list[np.ndarray]] = [[], [], [], []]
+        st_parts, grp_parts, succ_parts, prob_parts = parts
         group_action: list[int] = []
         for ai in range(len(m.actions)):
             if (m.actions[ai] == END_ACTION and m.terminate) or ai == m.deadlock_action:
                 continue
             sync_mods = [mi for mi, mod in enumerate(m.modules) if ai in mod.sync]
+            got = None
+            if not any(mod.env for mi, mod in enumerate(m.modules) if mi not in sync_mods):
+                got = stacked_choices(self, ai, sync_mods, env, active, codes)
+            if got is not None:
+                state, rank, n_combos, P, D, E = got
+                if n_combos:
+                    self._entries(parts, group_action, ai, state, rank, n_combos, P, D, E)
+                continue
             per_cmd: dict[int, tuple[np.ndarray, np.ndarray, Slots | None]] = {}
             cmd_lists = []
             for mi in sync_mods:
@@ -456,12 +491,7 @@ class Expander:
                 live = (P > 0).any(axis=1)
                 if not live.all():
                     P, D, E = P[live], D[live], E[live]
-            kk, jj = np.nonzero(P > 0)
-            st_parts.append(state[jj])
-            grp_parts.append(len(group_action) + rank[jj])
-            succ_parts.append(np.where(E[kk, jj], -1, D[kk, jj]))
-            prob_parts.append(P[kk, jj])
-            group_action.extend([ai] * n_combos)
+            self._entries(parts, group_action, ai, state, rank, n_combos, P, D, E)
         if m.deadlock_action is not None:  # PRISM: a deadlock state loops on itself
             has = np.zeros(n, dtype=bool)
             for part in st_parts:

@@ -115,7 +115,13 @@ def letters_from_truth(
     keep[terminal] = False
     if not keep.any():
         return letters, ()
-    rows, inv = np.unique(truth[keep], axis=0, return_inverse=True)
+    kept = truth[keep]
+    if 0 < kept.shape[1] <= 62:  # rows as bit patterns (atom 0 the highest bit): one int sort
+        weights = np.left_shift(1, np.arange(kept.shape[1] - 1, -1, -1, dtype=np.int64))
+        packed, inv = np.unique(kept.astype(np.int64) @ weights, return_inverse=True)
+        rows = (packed[:, None] & weights[None, :]) != 0
+    else:
+        rows, inv = np.unique(kept, axis=0, return_inverse=True)
     sets = [frozenset(a for a, t in zip(atoms, row, strict=True) if t) for row in rows]
     order = sorted(range(len(sets)), key=lambda i: letter_sort_key(sets[i]))
     rank = np.empty(len(sets), dtype=np.int32)

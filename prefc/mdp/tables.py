@@ -56,8 +56,8 @@ def _names(node: object, out: set[str]) -> None:
             stack.extend(getattr(x, f.name) for f in fields(x))
 
 
-def read_variables(model: SymbolicModel, cmd: Command) -> set[int] | None:
-    """The variables ``cmd`` may read or write (formulas expanded), or None if unknown."""
+def read_variables(model: SymbolicModel, cmd: Command) -> set[int]:
+    """The variables ``cmd`` may read or write (formulas expanded)."""
     position = {v.name: i for i, v in enumerate(model.variables)}
     formulas = model.declarations.formulas
     names: set[str] = set()
@@ -101,16 +101,19 @@ def _or(a: np.ndarray | None, b: np.ndarray | None) -> np.ndarray | None:
     return a if b is None else a | b
 
 
-def build_table(model: SymbolicModel, cmd: Command) -> CommandTable | None:
-    """``cmd``'s table, or None (too many valuations, or a name the table cannot see)."""
-    if cmd.guard.type == "error" or any(
-        br.prob is not None and br.prob.type == "error" for br in cmd.branches
-    ):
+def _typed(cmd: Command) -> bool:
+    return cmd.guard.type != "error" and not any(
+        br.prob is not None and br.prob.type == "error" for br in cmd.branches)
+
+
+def build_table(model: SymbolicModel, cmd: Command,
+                var_ids: tuple[int, ...] | None = None) -> CommandTable | None:
+    """``cmd``'s table (over ``var_ids``, by default the variables it reads), or None (too
+    many valuations, or a name the table cannot see)."""
+    if not _typed(cmd):
         return None
-    reads = read_variables(model, cmd)
-    if reads is None:
-        return None
-    var_ids = tuple(sorted(reads))
+    if var_ids is None:
+        var_ids = tuple(sorted(read_variables(model, cmd)))
     variables = [model.variables[i] for i in var_ids]
     size = math.prod(v.radix for v in variables)
     if size > TABLE_LIMIT:
@@ -169,3 +172,56 @@ def _tabulate(model: SymbolicModel, cmd: Command, env: Env, var_ids: tuple[int, 
     names = tuple(model.variables[i].name for i in var_ids)
     los = tuple(model.variables[i].lo for i in var_ids)
     return CommandTable(var_ids, names, los, strides, guard, guard_bad, P, D, E, bad)
+
+
+@dataclass
+class StackTable:
+    """The commands of one module for one action on every valuation of ``vars`` (the
+    variables any of them reads): their guards side by side, their branches padded with
+    zero-probability slots to the most any of them has."""
+
+    vars: tuple[int, ...]
+    names: tuple[str, ...]
+    los: tuple[int, ...]
+    strides: tuple[int, ...]
+    guard: np.ndarray  # bool (C, S)
+    guard_bad: np.ndarray | None  # bool (C, S)
+    P: np.ndarray  # float64 (C·S, K): command c at valuation s is row c·S + s
+    D: np.ndarray  # int64 (C·S, K)
+    E: np.ndarray  # bool (C·S, K)
+    bad: np.ndarray | None  # bool (C, S)
+    const: bool  # every probability is a constant
+
+
+def build_stack(model: SymbolicModel, cmds: list[Command]) -> StackTable | None:
+    """The commands ``cmds``' stacked table, or None (see :func:`build_table`)."""
+    if not all(_typed(c) for c in cmds):
+        return None
+    reads: set[int] = set()
+    for c in cmds:
+        reads |= read_variables(model, c)
+    var_ids = tuple(sorted(reads))
+    tables = [build_table(model, c, var_ids) for c in cmds]
+    if any(t is None for t in tables):
+        return None
+    ts = [t for t in tables if t is not None]
+    size = ts[0].guard.shape[0]
+    K = max(t.P.shape[0] for t in ts)
+    C = len(ts)
+    P = np.zeros((C, size, K))
+    D = np.zeros((C, size, K), dtype=np.int64)
+    E = np.zeros((C, size, K), dtype=bool)
+    for c, t in enumerate(ts):
+        k = t.P.shape[0]
+        P[c, :, :k], D[c, :, :k], E[c, :, :k] = t.P.T, t.D.T, t.E.T
+    guard_bad = bad = None
+    if any(t.guard_bad is not None for t in ts):
+        guard_bad = np.array([np.zeros(size, bool) if t.guard_bad is None else t.guard_bad
+                              for t in ts])
+    if any(t.bad is not None for t in ts):
+        bad = np.array([np.zeros(size, bool) if t.bad is None else t.bad for t in ts])
+    const = all(br.prob is None or br.prob.is_const for c in cmds for br in c.branches)
+    return StackTable(var_ids, ts[0].names, ts[0].los, ts[0].strides,
+                      np.array([t.guard for t in ts]), guard_bad,
+                      P.reshape(C * size, K), D.reshape(C * size, K), E.reshape(C * size, K),
+                      bad, const)

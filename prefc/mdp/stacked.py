@@ -1,0 +1,101 @@
+"""An action's choices on a block from the stacked tables of its modules' commands
+(:class:`~prefc.mdp.tables.StackTable`): one gather per module gives every command's guard,
+one more every enabled pair's distribution, whatever the number of commands.
+
+Used when every module that synchronises on the action has a stacked table, no `[]` command
+of another module steps along, and nothing in the block needs reporting; otherwise the
+expander evaluates the commands one by one (and reports), with the same result.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from prefc.mdp.combine import distinct_ints, joined_pairs
+from prefc.mdp.tables import StackTable
+from prefc.spec.values import Env
+
+if TYPE_CHECKING:
+    from prefc.mdp.expand import Expander
+
+Choices = tuple[np.ndarray, np.ndarray, int, np.ndarray, np.ndarray, np.ndarray]
+
+
+def stacked_choices(ex: Expander, ai: int, mods: list[int], env: Env, active: np.ndarray,
+                    codes: np.ndarray) -> Choices | None:
+    """``(state, rank, combinations, P, D, E)`` of action ``ai`` as the expander's command
+    by command path gives them (``D`` the successor codes), or None to take that path."""
+    stacks: list[StackTable] = []
+    for mi in mods:
+        st = ex.stack(mi, ai)
+        if st is None:
+            return None
+        stacks.append(st)
+    if len(stacks) > 1 and not all(st.const for st in stacks):
+        return None  # the level explorer counts such values where a guard holds
+    if math.prod(st.guard.shape[0] for st in stacks) >= 1 << 62:
+        return None
+    keys, guards = [], []
+    for st in stacks:
+        key = ex.table_key(env, st)
+        g = st.guard[:, key] & active[None, :]
+        if st.guard_bad is not None and (st.guard_bad[:, key] & active[None, :]).any():
+            return None
+        if st.bad is not None and (st.bad[:, key] & g).any():
+            return None
+        keys.append(key)
+        guards.append(g)
+    if len(stacks) == 1:
+        cmd_idx, state = np.nonzero(guards[0])
+        choice = cmd_idx[None, :]
+        first = np.concatenate([[True], cmd_idx[1:] != cmd_idx[:-1]]) if len(cmd_idx) \
+            else np.empty(0, dtype=bool)
+        rank = np.cumsum(first) - 1
+    else:
+        state, choice, rank = joined_pairs(guards, active)
+    if not len(state):
+        return state, rank, 0, np.empty((0, 0)), np.empty((0, 0), np.int64), \
+            np.empty((0, 0), bool)
+    slot_sets = []
+    for j, st in enumerate(stacks):
+        rows = choice[j] * st.guard.shape[1] + keys[j][state]
+        slot_sets.append((st.P[rows].T, st.D[rows].T, st.E[rows].T))
+        if ex.exact_ok or ex.record is not None:
+            _account(ex, ex.m.modules[mods[j]].sync[ai], choice[j], state, slot_sets[-1][0],
+                     env, len(stacks) == 1)
+    P, D, E = slot_sets[0]
+    D = codes[state][None, :] + D
+    for P2, D2, E2 in slot_sets[1:]:
+        k1, k2 = P.shape[0], P2.shape[0]
+        P = (P[:, None, :] * P2[None, :, :]).reshape(k1 * k2, -1)
+        D = (D[:, None, :] + D2[None, :, :]).reshape(k1 * k2, -1)
+        E = (E[:, None, :] | E2[None, :, :]).reshape(k1 * k2, -1)
+        live = (P > 0).any(axis=1)
+        if not live.all():
+            P, D, E = P[live], D[live], E[live]
+    return state, rank, int(rank[-1]) + 1, P, D, E
+
+
+def _account(ex: Expander, cmds: list, choice: np.ndarray, state: np.ndarray, P: np.ndarray,
+             env: Env, whole: bool) -> None:
+    """The exactness accounting (or records) of each command used, as the command by
+    command path makes it: its probabilities and the states where it is taken."""
+    used = distinct_ints(choice)
+    bounds = np.searchsorted(choice, np.append(used, used[-1] + 1)) if whole else None
+    for i, k in enumerate(used.tolist()):
+        if bounds is not None:
+            sel: slice | np.ndarray = slice(int(bounds[i]), int(bounds[i + 1]))
+        else:
+            sel = np.flatnonzero(choice == k)
+        rows = state[sel]
+        cmd = cmds[k]
+        sub = None
+        for b, br in enumerate(cmd.branches):
+            if br.prob is not None and ex.exact_ok:
+                sub = env.take(rows) if sub is None else sub
+                ex.account(br, P[b, sel], sub, cmd, rows)
+        if ex.record is not None:
+            ex.record.append((cmd, None, rows, None))
