@@ -57,14 +57,19 @@ def test_pasted_prism_model_gets_prism_help() -> None:
 
 def test_every_explain_example_triggers_its_code() -> None:
     from prefc.base.examples import EXAMPLES
-    from prefc.base.source import SourceFile
-    from prefc.compiler import compile_source
+    from prefc.cli.core import example_diagnostics
 
-    for code, example in EXAMPLES.items():
-        try:
-            found = compile_source(SourceFile("example.pref", example)).diagnostics
-        except Exception as exc:  # PrefcError
-            found = exc.diagnostics  # type: ignore[attr-defined]
-        assert code in {d.code for d in found}, code
+    for code in EXAMPLES:
+        assert code in {d.code for d in example_diagnostics(code)}, code
         result = run("explain", code)
         assert result.exit_code == 0 and f"[{code}]" in result.stdout
+
+
+def test_the_bare_prism_example_is_solved_and_asks_for_a_preference() -> None:
+    """E0516 comes from `prefc solve` on a PRISM file: its example is a .nm model, compiled
+    (it compiles) and then solved, and prefc's answer is shown located in it."""
+    result = run("explain", "E0516")
+    assert result.exit_code == 0
+    assert "module coin" in result.stdout
+    assert "coin.nm:1:1: error[E0516]" in result.stdout
+    assert "without a preference" in result.stdout and 'mdp from "coin.nm"' in result.stdout

@@ -1,6 +1,8 @@
 """A small spec that triggers each diagnostic code, for `prefc explain CODE` (a test checks
 that every example really gives its code). The explanation shows prefc's own output for it,
-help and fix included."""
+help and fix included. An example is read as `example.pref` unless :data:`EXAMPLE_FILES`
+names another file (e.g. a PRISM model); the codes of :data:`SOLVED` come from `prefc solve`,
+so the example is compiled and then solved."""
 
 from __future__ import annotations
 
@@ -31,4 +33,10 @@ EXAMPLES: dict[str, str] = {
               "    [push] true -> (open'=true);\n  }\n}\n"),
     "W0303": "prop a;\nprop b;\nprop c;\ngoal g = F a;\ngoal h = F b;\ngoal k = F c;\n"
              "prefer { g > h; }\n",
+    "E0516": ("mdp\nmodule coin\n  s : [0..2] init 0;\n"
+              "  [flip] s = 0 -> 0.5 : (s'=1) + 0.5 : (s'=2);\nendmodule\n"
+              "label \"heads\" = s = 1;\n"),
 }
+
+EXAMPLE_FILES: dict[str, str] = {"E0516": "coin.nm"}
+SOLVED = frozenset({"E0516"})

@@ -36,7 +36,7 @@ from prefc.base.choices import (
     Semantics,
 )
 from prefc.base.diagnostics import Diagnostic, PrefcError, render_all
-from prefc.base.examples import EXAMPLES
+from prefc.base.examples import EXAMPLE_FILES, EXAMPLES, SOLVED
 from prefc.base.source import SourceFile
 from prefc.compiler import Compiled, Options, compile_file, compile_source
 from prefc.lang.loader import read_source
@@ -280,6 +280,21 @@ def check_cmd(specs: Annotated[list[Path], typer.Argument(
     raise typer.Exit(code)
 
 
+def example_diagnostics(key: str) -> list[Diagnostic]:
+    """What prefc says on the `explain` example of ``key``: compiled (then solved for the
+    codes of ``SOLVED``), read as ``EXAMPLE_FILES[key]`` or `example.pref`."""
+    source = SourceFile(EXAMPLE_FILES.get(key, "example.pref"), EXAMPLES[key])
+    try:
+        compiled = compile_source(source)
+        if key in SOLVED:
+            from prefc import api
+
+            api.make_momdp(compiled)
+        return list(compiled.diagnostics)
+    except PrefcError as exc:
+        return list(exc.diagnostics)
+
+
 @app.command("explain")
 def explain_cmd(code: Annotated[str, typer.Argument(help="a diagnostic code, e.g. E0301")]
                 ) -> None:
@@ -291,11 +306,7 @@ def explain_cmd(code: Annotated[str, typer.Argument(help="a diagnostic code, e.g
     typer.echo(f"{key}: {entry.title}\n\n{entry.text}")
     example = EXAMPLES.get(key)
     if example is not None:
-        try:
-            found = compile_source(SourceFile("example.pref", example)).diagnostics
-        except PrefcError as exc:
-            found = exc.diagnostics
-        shown = [d for d in found if d.code == key]
+        shown = [d for d in example_diagnostics(key) if d.code == key]
         typer.echo("\nExample:\n\n" + "".join(f"    {ln}\n" for ln in example.splitlines())
                    + "\nprefc says:\n\n" + render_all(shown))
 
