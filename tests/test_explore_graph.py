@@ -15,6 +15,7 @@ import prefc.mdp.build as build_module
 import prefc.mdp.expand as expand_module
 import prefc.mdp.explore as explore_module
 import prefc.mdp.graph_explore as graph_module
+import prefc.mdp.tables as tables_module
 from prefc.base.diagnostics import PrefcError
 from prefc.compiler import Options, compile_file
 from prefc.mdp.explicit import ExplicitMDP
@@ -89,7 +90,7 @@ def settings_(request, monkeypatch):
     """Speculation from the first batch on, the sorted index with tiny chunks, and every
     command tabulated from its first block on."""
     if request.param == "tables-at-once":
-        monkeypatch.setattr(expand_module, "TABLE_AFTER", 0)
+        monkeypatch.setattr(tables_module, "TABLE_AFTER", 0)
     if request.param == "speculate-early":
         monkeypatch.setattr(graph_module, "SPEC_AFTER", 0)
         monkeypatch.setattr(graph_module, "SPEC_START", 8)
@@ -250,14 +251,20 @@ PRISM = Path(__file__).resolve().parent / "data" / "prism"
     ("leader3.nm", {}), ("csma2_2.nm", {}), ("phil_lss3.nm", {"K": "3"}),
 ])
 def test_tabulated_commands_give_the_expressions_mdp(name, defines, monkeypatch) -> None:
-    """Commands read from their tables (from the first block on) and evaluated from their
-    expressions (never tabulated) give the same MDP, PRISM's models nobody here wrote."""
+    """Commands read from their tables (from the first block on; stacked, or one table each)
+    and evaluated from their expressions (never tabulated) give the same MDP, on PRISM's
+    models nobody here wrote."""
     mdps = []
-    for after in (0, 10**9):
+    for after, joint in ((10**9, True), (0, True), (0, False)):
         with monkeypatch.context() as m:
-            m.setattr(expand_module, "TABLE_AFTER", after)
+            m.setattr(tables_module, "TABLE_AFTER", after)
+            real = tables_module.build_stack
+            m.setattr(expand_module, "build_stack",
+                      lambda model, cmds, limit, reads, real=real, joint=joint: real(
+                          model, cmds, limit, joint, reads))
             mdps.append(compile_file(PRISM / name, Options(overrides=dict(defines))).mdp)
-    assert_same(*mdps)
+    assert_same(mdps[0], mdps[1])
+    assert_same(mdps[0], mdps[2])
 
 
 def test_a_tabulated_action_is_one_gather(monkeypatch) -> None:
@@ -266,8 +273,8 @@ def test_a_tabulated_action_is_one_gather(monkeypatch) -> None:
     built = []
     real = expand_module.build_stack
 
-    def recording(model, cmds):
-        table = real(model, cmds)
+    def recording(model, cmds, limit, reads):
+        table = real(model, cmds, limit, reads=reads)
         built.append(table)
         return table
 

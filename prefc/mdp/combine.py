@@ -75,7 +75,12 @@ def joined_pairs(guards: list[np.ndarray], active: np.ndarray
     matrix of where its commands are enabled."""
     n = len(active)
     sizes = [g.shape[0] for g in guards]
-    state = np.flatnonzero(active)
+    joint = active.copy()
+    for g in guards:  # the states where every module has an enabled command
+        joint &= g.any(axis=0)
+    state = np.flatnonzero(joint)
+    if not len(state):
+        return state, np.empty((len(sizes), 0), np.int64), state
     code = np.zeros(len(state), dtype=np.int64)
     for g, size in zip(guards, sizes, strict=True):
         at_state, at_cmd = np.nonzero(g.T)  # the enabled pairs, by state

@@ -26,7 +26,18 @@ from prefc.base.diagnostics import Label, Reporter
 from prefc.base.source import Span
 from prefc.mdp.combine import Slots, enabled_pairs, gather_slots
 from prefc.mdp.stacked import stacked_choices
-from prefc.mdp.tables import TABLE_AFTER, CommandTable, StackTable, build_stack, build_table
+from prefc.mdp.tables import (
+    CommandList,
+    CommandTable,
+    GuardTable,
+    StackTable,
+    build_guard,
+    build_stack,
+    build_table,
+    read_variables,
+    retry,
+    table_limit,
+)
 from prefc.spec.model import (
     END_ACTION,
     PROB_TOLERANCE,
@@ -100,7 +111,9 @@ class Expander:
         self.dens = [1] * len(model.modules)
         self.tables: dict[int, CommandTable | None] = {}
         self.uses: dict[object, int] = {}
-        self.stacks: dict[tuple[int, int], StackTable | None] = {}
+        self.read_sets: dict[int, set[int]] = {}
+        self.guards: dict[object, GuardTable | None] = {}
+        self.stacks: dict[tuple[int, int], StackTable | CommandList | None] = {}
         fan = 0
         for ai in range(len(model.actions)):
             k = 1
@@ -111,24 +124,27 @@ class Expander:
         self.fan = fan  # an upper bound on the transition entries of one state
 
     # -- codes <-> valuations
-    def decode(self, codes: np.ndarray) -> np.ndarray:
-        """The valuations (one row per state) of the codes ``codes``."""
+    def decode(self, codes: np.ndarray, extra: int = 0) -> np.ndarray:
+        """The valuations (one row per state) of the codes ``codes``, and ``extra`` more
+        rows of -1 (s⊥)."""
+        n = len(codes)
+        out = np.full((n + extra, len(self.mult)), -1, dtype=np.int64) if extra else \
+            np.empty((n, len(self.mult)), dtype=np.int64)
         if not len(self.mult):
-            return np.zeros((len(codes), 0), dtype=np.int64)
-        out = np.empty((len(self.mult), len(codes)), dtype=np.int64)
+            return out
         if self.space <= FLOAT_EXACT:  # float division is exact here, and much faster
-            q, qq, rest = codes.astype(np.float64), np.empty(len(codes)), np.empty(len(codes))
+            q, qq, rest = codes.astype(np.float64), np.empty(n), np.empty(n)
             for i in range(len(self.mult) - 1, -1, -1):
                 r = self.radix_f[i]
                 np.floor(np.divide(q, r, out=qq), out=qq)
-                out[i] = np.subtract(q, np.multiply(qq, r, out=rest), out=rest)
+                out[:n, i] = np.subtract(q, np.multiply(qq, r, out=rest), out=rest)
                 q, qq = qq, q
         else:
             q = codes
             for i in range(len(self.mult) - 1, -1, -1):
-                q, out[i] = np.divmod(q, self.radix[i])
-        out += self.lo[:, None]
-        return out.T
+                q, out[:n, i] = np.divmod(q, self.radix[i])
+        out[:n] += self.lo[None, :]
+        return out
 
     def decode_one(self, codes: np.ndarray, name: str) -> np.ndarray:
         """The column of variable ``name`` of the states ``codes``."""
@@ -290,30 +306,35 @@ class Expander:
     # -- tabulated commands (prefc.mdp.tables)
     def _table(self, cmd: Command) -> CommandTable | None:
         """``cmd``'s table, built once the command has been evaluated in a few blocks."""
-        key = id(cmd)
-        if key in self.tables:
-            return self.tables[key]
-        uses = self.uses.get(key, 0) + 1
-        self.uses[key] = uses
-        if uses <= TABLE_AFTER:
-            return None
-        table = self.tables[key] = build_table(self.m, cmd)
-        return table
+        return self._tabulated(self.tables, id(cmd),
+                               lambda limit: build_table(self.m, cmd, None, limit, self.reads))
 
-    def stack(self, mi: int, ai: int) -> StackTable | None:
+    def stack(self, mi: int, ai: int) -> StackTable | CommandList | None:
         """Module ``mi``'s stacked table for action ``ai``, built after a few blocks."""
-        key = (mi, ai)
-        if key in self.stacks:
-            return self.stacks[key]
+        return self._tabulated(self.stacks, (mi, ai), lambda limit: build_stack(
+            self.m, self.m.modules[mi].sync[ai], limit, reads=self.reads))
+
+    def reads(self, model: SymbolicModel, cmd: Command) -> set[int]:
+        """The variables ``cmd`` reads or writes (:func:`read_variables`, once each)."""
+        got = self.read_sets.get(id(cmd))
+        if got is None:
+            got = self.read_sets[id(cmd)] = read_variables(model, cmd)
+        return got
+
+    def _tabulated(self, cache: dict, key: object, build):
+        """The table of ``key`` in ``cache``, (re)built at the blocks :func:`retry` names
+        with the limit :func:`table_limit` gives then."""
+        got = cache.get(key)
+        if got is not None:
+            return got
         uses = self.uses.get(key, 0) + 1
         self.uses[key] = uses
-        if uses <= TABLE_AFTER:
-            return None
-        table = self.stacks[key] = build_stack(self.m, self.m.modules[mi].sync[ai])
-        return table
+        if retry(uses):
+            got = cache[key] = build(table_limit(uses))
+        return got
 
     @staticmethod
-    def table_key(env: Env, t: CommandTable | StackTable) -> np.ndarray:
+    def table_key(env: Env, t: CommandTable | GuardTable | StackTable) -> np.ndarray:
         """Each state's index into ``t`` (cached on the block)."""
         ck = ("table key", t.vars)
         got = env.cache.get(ck)
@@ -349,7 +370,10 @@ class Expander:
         """Where ``cmd`` is enabled among the active states (its guard needed only there)."""
         if cmd.guard.type == "error":
             return active & False
-        t = self._table(cmd)
+        t: CommandTable | GuardTable | None = self._table(cmd)
+        if t is None:
+            t = self._tabulated(self.guards, ("guard", id(cmd)),
+                                lambda limit: build_guard(self.m, cmd, limit))
         if t is not None:
             k = self.table_key(env, t)
             if t.guard_bad is None or not (t.guard_bad[k] & active).any():

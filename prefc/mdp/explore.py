@@ -145,8 +145,8 @@ def _assemble(model: SymbolicModel, ex: Expander, res: Explored) -> ExplicitMDP:
         mat.sort_indices()
     counts = np.bincount(res.row_state, minlength=n)
     row_starts = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
-    vals = ex.decode(res.codes)
-    valuations = np.vstack([vals, np.full((1, vals.shape[1]), -1, dtype=np.int64)])
+    valuations = ex.decode(res.codes, extra=1)
+    vals = valuations[:n_known]
     atoms = tuple(model.props)
     env = Env(n_known, {v.name: vals[:, i] for i, v in enumerate(model.variables)})
     truth = np.zeros((n, len(atoms)), dtype=bool)

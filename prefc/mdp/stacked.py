@@ -15,7 +15,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from prefc.mdp.combine import distinct_ints, joined_pairs
-from prefc.mdp.tables import StackTable
+from prefc.mdp.tables import CommandList, CommandTable, StackTable
+from prefc.spec.model import Command
 from prefc.spec.values import Env
 
 if TYPE_CHECKING:
@@ -28,7 +29,7 @@ def stacked_choices(ex: Expander, ai: int, mods: list[int], env: Env, active: np
                     codes: np.ndarray) -> Choices | None:
     """``(state, rank, combinations, P, D, E)`` of action ``ai`` as the expander's command
     by command path gives them (``D`` the successor codes), or None to take that path."""
-    stacks: list[StackTable] = []
+    stacks: list[StackTable | CommandList] = []
     for mi in mods:
         st = ex.stack(mi, ai)
         if st is None:
@@ -36,18 +37,15 @@ def stacked_choices(ex: Expander, ai: int, mods: list[int], env: Env, active: np
         stacks.append(st)
     if len(stacks) > 1 and not all(st.const for st in stacks):
         return None  # the level explorer counts such values where a guard holds
-    if math.prod(st.guard.shape[0] for st in stacks) >= 1 << 62:
-        return None
     keys, guards = [], []
     for st in stacks:
-        key = ex.table_key(env, st)
-        g = st.guard[:, key] & active[None, :]
-        if st.guard_bad is not None and (st.guard_bad[:, key] & active[None, :]).any():
+        got = _guards(ex, st, env, active)
+        if got is None:
             return None
-        if st.bad is not None and (st.bad[:, key] & g).any():
-            return None
-        keys.append(key)
-        guards.append(g)
+        keys.append(got[0])
+        guards.append(got[1])
+    if math.prod(g.shape[0] for g in guards) >= 1 << 62:
+        return None
     if len(stacks) == 1:
         cmd_idx, state = np.nonzero(guards[0])
         choice = cmd_idx[None, :]
@@ -61,11 +59,10 @@ def stacked_choices(ex: Expander, ai: int, mods: list[int], env: Env, active: np
             np.empty((0, 0), bool)
     slot_sets = []
     for j, st in enumerate(stacks):
-        rows = choice[j] * st.guard.shape[1] + keys[j][state]
-        slot_sets.append((st.P[rows].T, st.D[rows].T, st.E[rows].T))
+        cmds = ex.m.modules[mods[j]].sync[ai]
+        slot_sets.append(_slots(ex, cmds, st, keys[j], guards[j], choice[j], state, env))
         if ex.exact_ok or ex.record is not None:
-            _account(ex, ex.m.modules[mods[j]].sync[ai], choice[j], state, slot_sets[-1][0],
-                     env, len(stacks) == 1)
+            _account(ex, cmds, st, choice[j], state, slot_sets[-1][0], env, len(stacks) == 1)
     P, D, E = slot_sets[0]
     D = codes[state][None, :] + D
     for P2, D2, E2 in slot_sets[1:]:
@@ -79,8 +76,62 @@ def stacked_choices(ex: Expander, ai: int, mods: list[int], env: Env, active: np
     return state, rank, int(rank[-1]) + 1, P, D, E
 
 
-def _account(ex: Expander, cmds: list, choice: np.ndarray, state: np.ndarray, P: np.ndarray,
-             env: Env, whole: bool) -> None:
+def _guards(ex: Expander, st: StackTable | CommandList, env: Env, active: np.ndarray
+            ) -> tuple[object, np.ndarray] | None:
+    """The keys of the block into ``st`` and where each command is enabled (commands x
+    states), or None if evaluating a guard or an enabled command would report something."""
+    if isinstance(st, StackTable):
+        key = ex.table_key(env, st)
+        g = st.guard[:, key] & active[None, :]
+        if st.guard_bad is not None and (st.guard_bad[:, key] & active[None, :]).any():
+            return None
+        if st.bad is not None and (st.bad[:, key] & g).any():
+            return None
+        return key, g
+    keys = [ex.table_key(env, t) for t in st.tables]
+    g = np.empty((len(keys), env.n), dtype=bool)
+    for c, (t, k) in enumerate(zip(st.tables, keys, strict=True)):
+        np.logical_and(t.guard[k], active, out=g[c])
+        if t.guard_bad is not None and (t.guard_bad[k] & active).any():
+            return None
+        if isinstance(t, CommandTable) and t.bad is not None and (t.bad[k] & g[c]).any():
+            return None
+    return keys, g
+
+
+def _slots(ex: Expander, cmds: list[Command], st: StackTable | CommandList, key,
+           guard: np.ndarray, choice: np.ndarray, state: np.ndarray, env: Env
+           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Each pair's command's distribution (P, D, E: branches x pairs, padded); a command
+    with only its guard tabulated is evaluated where it is enabled, as the expander does."""
+    if isinstance(st, StackTable):
+        rows = choice * st.guard.shape[1] + key[state]
+        return st.P[rows].T, st.D[rows].T, st.E[rows].T
+    K = max(len(c.branches) for c in cmds)
+    n = len(state)
+    P, D, E = np.zeros((K, n)), np.zeros((K, n), np.int64), np.zeros((K, n), bool)
+    order = np.argsort(choice, kind="stable")
+    used = distinct_ints(choice)
+    bounds = np.searchsorted(choice[order], np.append(used, used[-1] + 1))
+    for i, c in enumerate(used.tolist()):
+        sel = order[bounds[i]:bounds[i + 1]]
+        t = st.tables[c]
+        if isinstance(t, CommandTable):
+            k = key[c][state[sel]]
+            P_c, D_c, E_c = t.P[:, k], t.D[:, k], t.E[:, k]
+        else:
+            gidx = np.flatnonzero(guard[c])
+            s = ex.slots(cmds[c], env, gidx)
+            pos = np.searchsorted(gidx, state[sel])
+            P_c, D_c, E_c = s.P[:, pos], s.D[:, pos], s.E[:, pos]
+        kc = P_c.shape[0]
+        P[:kc, sel], D[:kc, sel], E[:kc, sel] = P_c, D_c, E_c
+    return P, D, E
+
+
+def _account(ex: Expander, cmds: list[Command], st: StackTable | CommandList,
+             choice: np.ndarray, state: np.ndarray, P: np.ndarray, env: Env, whole: bool
+             ) -> None:
     """The exactness accounting (or records) of each command used, as the command by
     command path makes it: its probabilities and the states where it is taken."""
     used = distinct_ints(choice)
@@ -93,7 +144,9 @@ def _account(ex: Expander, cmds: list, choice: np.ndarray, state: np.ndarray, P:
         rows = state[sel]
         cmd = cmds[k]
         sub = None
-        for b, br in enumerate(cmd.branches):
+        # a command evaluated from its expressions has accounted for its probabilities
+        tabulated = isinstance(st, StackTable) or isinstance(st.tables[k], CommandTable)
+        for b, br in enumerate(cmd.branches if tabulated else ()):
             if br.prob is not None and ex.exact_ok:
                 sub = env.take(rows) if sub is None else sub
                 ex.account(br, P[b, sel], sub, cmd, rows)

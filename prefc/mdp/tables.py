@@ -15,6 +15,7 @@ expanded from the expressions as before, which reports it.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, fields, is_dataclass
 
 import numpy as np
@@ -23,8 +24,22 @@ from prefc.lang import ast
 from prefc.spec.model import PROB_TOLERANCE, Command, SymbolicModel
 from prefc.spec.values import CExpr, Env
 
-TABLE_LIMIT = 1 << 15  # the most valuations a command's table covers
+TABLE_LIMIT = 1 << 12  # the most valuations a table covers at first (about 0.6 ms) ...
+TABLE_MAX = 1 << 19  # ... growing with the blocks that need it (tried again at 2^k) to this
+TABLE_PER_USE = 256  # valuations worth tabulating per block met so far (a valuation costs
+# about 150 ns to tabulate; a block evaluating a command from its expressions about 40 µs)
 TABLE_AFTER = 3  # blocks that evaluate a command from its expressions before tabulating it
+
+
+def table_limit(uses: int) -> int:
+    """The most valuations worth tabulating for a command met in ``uses`` blocks (as many
+    blocks are likely to follow)."""
+    return min(TABLE_MAX, max(TABLE_LIMIT, TABLE_PER_USE * uses))
+
+
+def retry(uses: int) -> bool:
+    """Whether to try tabulating again (with a larger limit) at the ``uses``-th block."""
+    return uses == TABLE_AFTER + 1 or (uses > TABLE_AFTER and uses & (uses - 1) == 0)
 
 
 @dataclass
@@ -43,6 +58,9 @@ class CommandTable:
     bad: np.ndarray | None  # bool (S,): evaluating the branches would report something
 
 
+Reads = Callable[[SymbolicModel, Command], set[int]]
+
+
 def _names(node: object, out: set[str]) -> None:
     """The identifiers in an AST node (iteratively)."""
     stack = [node]
@@ -56,12 +74,12 @@ def _names(node: object, out: set[str]) -> None:
             stack.extend(getattr(x, f.name) for f in fields(x))
 
 
-def read_variables(model: SymbolicModel, cmd: Command) -> set[int]:
-    """The variables ``cmd`` may read or write (formulas expanded)."""
+def node_variables(model: SymbolicModel, node: object) -> set[int]:
+    """The variables an AST node names (formulas expanded)."""
     position = {v.name: i for i, v in enumerate(model.variables)}
     formulas = model.declarations.formulas
     names: set[str] = set()
-    _names(cmd.node, names)
+    _names(node, names)
     seen: set[str] = set()
     todo = list(names)
     while todo:
@@ -73,7 +91,12 @@ def read_variables(model: SymbolicModel, cmd: Command) -> set[int]:
             more: set[str] = set()
             _names(formulas[n], more)
             todo.extend(more - seen)
-    out = {position[n] for n in seen if n in position}
+    return {position[n] for n in seen if n in position}
+
+
+def read_variables(model: SymbolicModel, cmd: Command) -> set[int]:
+    """The variables ``cmd`` may read or write (formulas expanded)."""
+    out = node_variables(model, cmd.node)
     for br in cmd.branches:
         out.update(up.var for up in br.updates)
     return out
@@ -106,18 +129,27 @@ def _typed(cmd: Command) -> bool:
         br.prob is not None and br.prob.type == "error" for br in cmd.branches)
 
 
-def build_table(model: SymbolicModel, cmd: Command,
-                var_ids: tuple[int, ...] | None = None) -> CommandTable | None:
+def build_table(model: SymbolicModel, cmd: Command, var_ids: tuple[int, ...] | None = None,
+                limit: int = TABLE_LIMIT, reads: Reads | None = None) -> CommandTable | None:
     """``cmd``'s table (over ``var_ids``, by default the variables it reads), or None (too
     many valuations, or a name the table cannot see)."""
     if not _typed(cmd):
         return None
     if var_ids is None:
-        var_ids = tuple(sorted(read_variables(model, cmd)))
+        var_ids = tuple(sorted((reads or read_variables)(model, cmd)))
     variables = [model.variables[i] for i in var_ids]
     size = math.prod(v.radix for v in variables)
-    if size > TABLE_LIMIT:
+    if size > limit:
         return None
+    env, strides = _valuations(variables, size)
+    try:
+        return _tabulate(model, cmd, env, var_ids, strides)
+    except KeyError:  # it reads a variable the AST walk did not find: no table
+        return None
+
+
+def _valuations(variables: list, size: int) -> tuple[Env, tuple[int, ...]]:
+    """Every valuation of ``variables`` (``size`` of them) as a block, and the strides."""
     strides, s = [], 1
     for v in reversed(variables):
         strides.append(s)
@@ -126,11 +158,41 @@ def build_table(model: SymbolicModel, cmd: Command,
     local = np.arange(size, dtype=np.int64)
     cols = {v.name: (local // st) % v.radix + v.lo for v, st in zip(variables, strides,
                                                                    strict=True)}
-    env = Env(size, cols)
-    try:
-        return _tabulate(model, cmd, env, var_ids, tuple(strides))
-    except KeyError:  # it reads a variable the AST walk did not find: no table
+    return Env(size, cols), tuple(strides)
+
+
+@dataclass
+class GuardTable:
+    """A command's guard alone on every valuation of the variables it reads (the command
+    as a whole reads too many): its branches are evaluated from their expressions."""
+
+    vars: tuple[int, ...]
+    names: tuple[str, ...]
+    los: tuple[int, ...]
+    strides: tuple[int, ...]
+    guard: np.ndarray  # bool (S,)
+    guard_bad: np.ndarray | None  # bool (S,)
+
+
+def build_guard(model: SymbolicModel, cmd: Command, limit: int) -> GuardTable | None:
+    """``cmd``'s guard table, or None (see :func:`build_table`)."""
+    if cmd.guard.type == "error":
         return None
+    var_ids = tuple(sorted(node_variables(model, cmd.node.guard)))
+    variables = [model.variables[i] for i in var_ids]
+    size = math.prod(v.radix for v in variables)
+    if size > limit:
+        return None
+    env, strides = _valuations(variables, size)
+    try:
+        guard, bad = _eval(cmd.guard, env, None)
+    except KeyError:
+        return None
+    if bad is not None and not bad.any():
+        bad = None
+    return GuardTable(var_ids, tuple(v.name for v in variables),
+                      tuple(v.lo for v in variables), strides,
+                      np.broadcast_to(np.asarray(guard, dtype=bool), (size,)), bad)
 
 
 def _tabulate(model: SymbolicModel, cmd: Command, env: Env, var_ids: tuple[int, ...],
@@ -193,15 +255,40 @@ class StackTable:
     const: bool  # every probability is a constant
 
 
-def build_stack(model: SymbolicModel, cmds: list[Command]) -> StackTable | None:
-    """The commands ``cmds``' stacked table, or None (see :func:`build_table`)."""
+@dataclass
+class CommandList:
+    """The commands of one module for one action, each with its own table (their variables
+    together have too many valuations for a :class:`StackTable`)."""
+
+    tables: list[CommandTable | GuardTable]
+    const: bool  # every probability is a constant
+
+
+def _const(cmds: list[Command]) -> bool:
+    return all(br.prob is None or br.prob.is_const for c in cmds for br in c.branches)
+
+
+def build_stack(model: SymbolicModel, cmds: list[Command], limit: int = TABLE_LIMIT,
+                joint: bool = True, reads: Reads | None = None
+                ) -> StackTable | CommandList | None:
+    """The commands ``cmds``' stacked table (if ``joint``), else a table each, else None
+    (see :func:`build_table`)."""
     if not all(_typed(c) for c in cmds):
         return None
-    reads: set[int] = set()
+    read = reads or read_variables
+    union: set[int] = set()
     for c in cmds:
-        reads |= read_variables(model, c)
-    var_ids = tuple(sorted(reads))
-    tables = [build_table(model, c, var_ids) for c in cmds]
+        union |= read(model, c)
+    var_ids = tuple(sorted(union))
+    if not joint or len(cmds) * math.prod(model.variables[i].radix for i in var_ids) > limit:
+        each: list[CommandTable | GuardTable | None] = []
+        for c in cmds:
+            t = build_table(model, c, None, limit, read)
+            each.append(t if t is not None else build_guard(model, c, limit))
+        if any(t is None for t in each) or all(isinstance(t, GuardTable) for t in each):
+            return None
+        return CommandList([t for t in each if t is not None], _const(cmds))
+    tables = [build_table(model, c, var_ids, limit) for c in cmds]
     if any(t is None for t in tables):
         return None
     ts = [t for t in tables if t is not None]
@@ -220,8 +307,7 @@ def build_stack(model: SymbolicModel, cmds: list[Command]) -> StackTable | None:
                               for t in ts])
     if any(t.bad is not None for t in ts):
         bad = np.array([np.zeros(size, bool) if t.bad is None else t.bad for t in ts])
-    const = all(br.prob is None or br.prob.is_const for c in cmds for br in c.branches)
     return StackTable(var_ids, ts[0].names, ts[0].los, ts[0].strides,
                       np.array([t.guard for t in ts]), guard_bad,
                       P.reshape(C * size, K), D.reshape(C * size, K), E.reshape(C * size, K),
-                      bad, const)
+                      bad, _const(cmds))
