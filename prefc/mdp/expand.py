@@ -112,6 +112,9 @@ class Expander:
         self.tables: dict[int, CommandTable | None] = {}
         self.uses: dict[object, int] = {}
         self.read_sets: dict[int, set[int]] = {}
+        # guards and commands evaluated from their expressions (not from tables) so far: the
+        # cost of a block that does not shrink with the block
+        self.evaluated = 0
         self.guards: dict[object, GuardTable | None] = {}
         self.stacks: dict[tuple[int, int], StackTable | CommandList | None] = {}
         fan = 0
@@ -196,6 +199,7 @@ class Expander:
     # -- one command on the states where it is enabled
     def command_slots(self, cmd: Command, env: Env, rows: np.ndarray) -> Slots:
         """``cmd`` on the block ``env`` (at positions ``rows`` of the expanded block)."""
+        self.evaluated += 1
         n = env.n
         K = len(cmd.branches)
         P = np.empty((K, n))
@@ -378,6 +382,7 @@ class Expander:
             k = self.table_key(env, t)
             if t.guard_bad is None or not (t.guard_bad[k] & active).any():
                 return t.guard[k] & active
+        self.evaluated += 1
         g, failed = self.eval(cmd.guard, env, active)
         g = g & active
         return g if failed is None else g & ~failed

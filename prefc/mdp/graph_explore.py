@@ -35,6 +35,12 @@ SPEC_DELTAS = 4  # the most frequent code deltas used to predict states
 SPEC_LEVELS = 64  # prediction depth with more than one delta
 SPEC_ROUNDS = 4  # speculative rounds kept waiting to be reached
 SPEC_AFTER = 16  # narrow batches in a row before speculating
+# speculating costs expansions that mostly miss and a BFS over each round; it pays where a
+# block costs much whatever its size: where the last one evaluated at least this many
+# guards or commands from their expressions (not from tables), or while most predicted
+# states are reached (a deep chain); otherwise it is tried again every SPEC_RETRY batches
+SPEC_EVALUATED = 16
+SPEC_RETRY = 64
 # blocks grow past the chunk the expander's bound on a state's entries allows, to this many
 # times fewer states than the entries per chunk over the most entries a state has had so far
 # (the bound multiplies every module's commands and branches: often far above what happens)
@@ -303,6 +309,8 @@ class GraphExplorer:
         self.last_spec: np.ndarray | None = None
         self.spec_failures = 0
         self.narrow = 0  # consecutive batches with a narrow frontier
+        self.slow = 0  # guards and commands the last batch evaluated from expressions
+        self.hits_ok = True  # most states of the last speculation were reached
         self.peak = 1  # the most transition entries of one state so far
         # whether ids were ever given out ahead of BFS (a speculation, even one abandoned
         # for a diagnostic in a speculative state): then the ids are not the BFS numbering
@@ -353,7 +361,9 @@ class GraphExplorer:
             progress.report("exploring the MDP", states=self.n_reached)
             real = self._pop(max(self.chunk, self.chunk_entries // (BLOCK_MARGIN * self.peak)))
             self.narrow = self.narrow + 1 if len(real) < SPEC_FRONTIER else 0
-            spec = self._speculate(real) if self.narrow > SPEC_AFTER else None
+            worth = (self.slow >= SPEC_EVALUATED or self.hits_ok
+                     or self.narrow % SPEC_RETRY == 0)
+            spec = self._speculate(real) if self.narrow > SPEC_AFTER and worth else None
             self._expand(real, spec)
         return self._finish()
 
@@ -361,7 +371,9 @@ class GraphExplorer:
         batch = real if spec is None or not len(spec) else np.concatenate([real, spec])
         ex = self.ex
         ex.record = record = []
+        evaluated = ex.evaluated
         out = ex.expand(self.code[batch])
+        self.slow = ex.evaluated - evaluated
         if ex.found:  # a diagnostic: among the real states, the level explorer reports it
             ex.found = False
             if len(batch) == len(real):
@@ -408,6 +420,7 @@ class GraphExplorer:
             return None
         if self.last_spec is not None and len(self.last_spec):
             hit = float(self.reached[self.last_spec].mean())
+            self.hits_ok = hit >= 0.5
             if hit >= 0.5:
                 self.budget = min(2 * self.budget, self.chunk)
             elif hit < 0.1:
