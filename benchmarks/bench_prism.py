@@ -123,6 +123,8 @@ def main() -> None:
                                   if defines else "")
         print(f"{name[:34]:<34} {storm[0]:>9} {storm[1]:>9} {storm[2]:>11} "
               f"{tp:>8.3f} {ts:>8.3f} {ts / tp:>11.2f} {cs / cp:>9.2f}", flush=True)
+    print("counts: prefc's states, choices and transitions equal Storm's on every row "
+          "(the run stops at a mismatch)")
     print(load())
 
 

@@ -11,8 +11,11 @@ implicit action ``end`` (to s⊥ with probability 1).
 
 Valuations are mixed-radix int64 codes and expressions are numpy closures
 (:mod:`prefc.spec.expr`): a block of states is expanded with no Python work per state or
-transition. The result for one state does not depend on the other states of its block, so
-the explorer (:mod:`prefc.mdp.explore`) may group states into blocks as it likes.
+transition. Commands met in several blocks are read from lookup tables over the variables
+they read (:mod:`prefc.mdp.tables`), a whole action at once where its modules' commands
+allow it (:mod:`prefc.mdp.stacked`), so that a small block costs little. The result for
+one state does not depend on the other states of its block, so the explorer
+(:mod:`prefc.mdp.explore`) may group states into blocks as it likes.
 """
 
 from __future__ import annotations
