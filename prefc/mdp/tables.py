@@ -61,6 +61,9 @@ class CommandTable:
 Reads = Callable[[SymbolicModel, Command], set[int]]
 
 
+_FIELDS: dict[type, tuple[str, ...]] = {}  # an AST class -> the names of its fields
+
+
 def _names(node: object, out: set[str]) -> None:
     """The identifiers in an AST node (iteratively)."""
     stack = [node]
@@ -70,8 +73,13 @@ def _names(node: object, out: set[str]) -> None:
             out.add(x.id)
         elif isinstance(x, tuple | list):
             stack.extend(x)
-        elif is_dataclass(x) and not isinstance(x, type):
-            stack.extend(getattr(x, f.name) for f in fields(x))
+        else:
+            names = _FIELDS.get(type(x))
+            if names is None:  # the fields of the AST's node classes, but their spans
+                is_node = is_dataclass(x) and type(x).__module__ == ast.__name__
+                names = _FIELDS[type(x)] = tuple(
+                    f.name for f in fields(x) if f.name != "span") if is_node else ()
+            stack.extend(getattr(x, n) for n in names)
 
 
 def node_variables(model: SymbolicModel, node: object) -> set[int]:
