@@ -44,6 +44,10 @@ def stacked_choices(ex: Expander, ai: int, mods: list[int], env: Env, active: np
             return None
         keys.append(got[0])
         guards.append(got[1])
+    if not all(g.any() for g in guards):  # no combination: nothing evaluated, or reported
+        return _none()
+    if any(_bad(st, key, g) for st, key, g in zip(stacks, keys, guards, strict=True)):
+        return None
     if math.prod(g.shape[0] for g in guards) >= 1 << 62:
         return None
     if len(stacks) == 1:
@@ -55,8 +59,7 @@ def stacked_choices(ex: Expander, ai: int, mods: list[int], env: Env, active: np
     else:
         state, choice, rank = joined_pairs(guards, active)
     if not len(state):
-        return state, rank, 0, np.empty((0, 0)), np.empty((0, 0), np.int64), \
-            np.empty((0, 0), bool)
+        return _none()
     slot_sets = []
     for j, st in enumerate(stacks):
         cmds = ex.m.modules[mods[j]].sync[ai]
@@ -76,27 +79,36 @@ def stacked_choices(ex: Expander, ai: int, mods: list[int], env: Env, active: np
     return state, rank, int(rank[-1]) + 1, P, D, E
 
 
+def _none() -> Choices:
+    empty = np.empty(0, dtype=np.int64)
+    return empty, empty, 0, np.empty((0, 0)), np.empty((0, 0), np.int64), \
+        np.empty((0, 0), bool)
+
+
 def _guards(ex: Expander, st: StackTable | CommandList, env: Env, active: np.ndarray
             ) -> tuple[object, np.ndarray] | None:
     """The keys of the block into ``st`` and where each command is enabled (commands x
-    states), or None if evaluating a guard or an enabled command would report something."""
+    states), or None if evaluating a guard would report something."""
     if isinstance(st, StackTable):
         key = ex.table_key(env, st)
-        g = st.guard[:, key] & active[None, :]
         if st.guard_bad is not None and (st.guard_bad[:, key] & active[None, :]).any():
             return None
-        if st.bad is not None and (st.bad[:, key] & g).any():
-            return None
-        return key, g
+        return key, st.guard[:, key] & active[None, :]
     keys = [ex.table_key(env, t) for t in st.tables]
     g = np.empty((len(keys), env.n), dtype=bool)
     for c, (t, k) in enumerate(zip(st.tables, keys, strict=True)):
-        np.logical_and(t.guard[k], active, out=g[c])
         if t.guard_bad is not None and (t.guard_bad[k] & active).any():
             return None
-        if isinstance(t, CommandTable) and t.bad is not None and (t.bad[k] & g[c]).any():
-            return None
+        np.logical_and(t.guard[k], active, out=g[c])
     return keys, g
+
+
+def _bad(st: StackTable | CommandList, key, g: np.ndarray) -> bool:
+    """Whether evaluating a command where it is enabled would report something."""
+    if isinstance(st, StackTable):
+        return st.bad is not None and bool((st.bad[:, key] & g).any())
+    return any(isinstance(t, CommandTable) and t.bad is not None and bool((t.bad[k] & g[c]).any())
+               for c, (t, k) in enumerate(zip(st.tables, key, strict=True)))
 
 
 def _slots(ex: Expander, cmds: list[Command], st: StackTable | CommandList, key,
