@@ -12,9 +12,12 @@ import pytest
 from hypothesis import given, settings
 
 import prefc.mdp.build as build_module
+import prefc.mdp.expand as expand_module
 import prefc.mdp.explore as explore_module
 import prefc.mdp.graph_explore as graph_module
+import prefc.mdp.tables as tables_module
 from prefc.base.diagnostics import PrefcError
+from prefc.compiler import Options, compile_file
 from prefc.mdp.explicit import ExplicitMDP
 
 from .mdp_util import build
@@ -82,9 +85,12 @@ def assert_same(a: ExplicitMDP, b: ExplicitMDP) -> None:
     assert (a.letters == b.letters).all() and a.alphabet == b.alphabet
 
 
-@pytest.fixture(params=["default", "speculate-early", "sparse-small-chunks"])
+@pytest.fixture(params=["default", "speculate-early", "sparse-small-chunks", "tables-at-once"])
 def settings_(request, monkeypatch):
-    """Speculation from the first batch on, and the sorted index with tiny chunks."""
+    """Speculation from the first batch on, the sorted index with tiny chunks, and every
+    command tabulated from its first block on."""
+    if request.param == "tables-at-once":
+        monkeypatch.setattr(tables_module, "TABLE_AFTER", 0)
     if request.param == "speculate-early":
         monkeypatch.setattr(graph_module, "SPEC_AFTER", 0)
         monkeypatch.setattr(graph_module, "SPEC_START", 8)
@@ -234,3 +240,67 @@ def test_an_abandoned_speculation_keeps_the_bfs_numbering(monkeypatch) -> None:
     graph, ref = both(ABANDONED, monkeypatch)
     assert_same(graph, ref)
     assert graph.n_states == 3  # two states and s⊥
+
+
+PRISM = Path(__file__).resolve().parent / "data" / "prism"
+
+
+@pytest.mark.parametrize(("name", "defines"), [
+    ("coin2.nm", {"K": "4"}), ("zeroconf.nm", {"reset": "true", "N": "20", "K": "2", "err": "0"}),
+    ("wlan0.nm", {"TRANS_TIME_MAX": "10"}), ("firewire_abst.nm", {"delay": "3", "fast": "0.5"}),
+    ("leader3.nm", {}), ("csma2_2.nm", {}), ("phil_lss3.nm", {"K": "3"}),
+])
+def test_tabulated_commands_give_the_expressions_mdp(name, defines, monkeypatch) -> None:
+    """Commands read from their tables (from the first block on; stacked, or one table each)
+    and evaluated from their expressions (never tabulated) give the same MDP, on PRISM's
+    models nobody here wrote."""
+    mdps = []
+    for after, joint in ((10**9, True), (0, True), (0, False)):
+        with monkeypatch.context() as m:
+            m.setattr(tables_module, "TABLE_AFTER", after)
+            real = tables_module.build_stack
+            m.setattr(expand_module, "build_stack",
+                      lambda model, cmds, limit, reads, real=real, joint=joint: real(
+                          model, cmds, limit, joint, reads))
+            mdps.append(compile_file(PRISM / name, Options(overrides=dict(defines))).mdp)
+    assert_same(mdps[0], mdps[1])
+    assert_same(mdps[0], mdps[2])
+
+
+def test_a_tabulated_action_is_one_gather(monkeypatch) -> None:
+    """The deep chain's actions get stacked tables (x has 3001 valuations), and a table
+    marks where an update would leave the range: there the block is evaluated and reported."""
+    built = []
+    real = expand_module.build_stack
+
+    def recording(model, cmds, limit, reads):
+        table = real(model, cmds, limit, reads=reads)
+        built.append(table)
+        return table
+
+    monkeypatch.setattr(expand_module, "build_stack", recording)
+    build(DEEP)
+    step = next(t for t in built if t is not None and t.D.any())
+    assert step.P.shape == (3001, 1) and step.names == ("x",) and step.const
+    assert (step.D[:, 0] == 1).all() and step.bad is not None and step.bad.tolist() == [
+        [False] * 3000 + [True]]  # x' = 3001 is out of range (where the guard is false)
+    assert step.guard.tolist() == [[True] * 3000 + [False]]
+
+
+def test_the_hashed_code_index_maps_every_code_it_was_given() -> None:
+    """The sparse index (a hash table probed for whole arrays) against a dict: codes added
+    in batches of any size (through several resizes), looked up with codes never added."""
+    rng = np.random.default_rng(7)
+    index = graph_module.CodeIndex(1 << 60, 0)
+    ref: dict[int, int] = {}
+    for _ in range(40):
+        batch = np.unique(rng.integers(0, 1 << 59, int(rng.integers(1, 4000))))
+        batch = batch[[c not in ref for c in batch.tolist()]]
+        rng.shuffle(batch)
+        ids = np.arange(len(ref), len(ref) + len(batch))
+        index.add(batch, ids)
+        ref.update(zip(batch.tolist(), ids.tolist(), strict=True))
+        probe = np.concatenate([batch[:200], rng.integers(0, 1 << 59, 200),
+                                np.array(list(ref)[:100])])
+        assert index.lookup(probe).tolist() == [ref.get(c, -1) for c in probe.tolist()]
+    assert 2 * len(ref) <= len(index.keys)

@@ -11,21 +11,36 @@ implicit action ``end`` (to s⊥ with probability 1).
 
 Valuations are mixed-radix int64 codes and expressions are numpy closures
 (:mod:`prefc.spec.expr`): a block of states is expanded with no Python work per state or
-transition. The result for one state does not depend on the other states of its block, so
-the explorer (:mod:`prefc.mdp.explore`) may group states into blocks as it likes.
+transition. Commands met in several blocks are read from lookup tables over the variables
+they read (:mod:`prefc.mdp.tables`), a whole action at once where its modules' commands
+allow it (:mod:`prefc.mdp.stacked`), so that a small block costs little. The result for
+one state does not depend on the other states of its block, so the explorer
+(:mod:`prefc.mdp.explore`) may group states into blocks as it likes.
 """
 
 from __future__ import annotations
 
-import itertools
 import math
-from dataclasses import dataclass
 from fractions import Fraction
 
 import numpy as np
 
 from prefc.base.diagnostics import Label, Reporter
 from prefc.base.source import Span
+from prefc.mdp.combine import Slots, enabled_pairs, gather_slots
+from prefc.mdp.stacked import stacked_choices
+from prefc.mdp.tables import (
+    CommandList,
+    CommandTable,
+    GuardTable,
+    StackTable,
+    build_guard,
+    build_stack,
+    build_table,
+    read_variables,
+    retry,
+    table_limit,
+)
 from prefc.spec.model import (
     END_ACTION,
     PROB_TOLERANCE,
@@ -37,26 +52,36 @@ from prefc.spec.model import (
 )
 from prefc.spec.values import CExpr, Env, EvalError, format_value
 
+FLOAT_EXACT = 1 << 52  # codes below this divide exactly as binary64
 EXACT_VALUES_LIMIT = 256  # more distinct values of a probability in one block: not exact
 Record = tuple[Command, Branch | None, np.ndarray, np.ndarray | None]
 
 
-def distinct_ints(a: np.ndarray) -> np.ndarray:
-    """The sorted distinct values of an int array."""
-    s = np.sort(a)
-    return s[np.concatenate([[True], s[1:] != s[:-1]])] if len(s) else s
+class Columns(dict):
+    """A block's variable columns, each decoded from the state codes (or taken from the
+    parent block's) the first time an expression reads it."""
+
+    def __init__(self, decode_one, codes: np.ndarray | None = None,
+                 parent: Columns | None = None, idx: np.ndarray | None = None):
+        super().__init__()
+        self.decode_one, self.codes, self.parent, self.idx = decode_one, codes, parent, idx
+
+    def __missing__(self, name: str) -> np.ndarray:
+        if self.parent is not None:
+            col = self.parent[name][self.idx]
+        else:
+            col = self.decode_one(self.codes, name)
+        self[name] = col
+        return col
 
 
-@dataclass
-class Slots:
-    """A module's outcome distribution on a block of states: K slots x n states."""
+class BlockEnv(Env):
+    """An :class:`Env` whose columns are decoded lazily (:class:`Columns`)."""
 
-    P: np.ndarray  # float64 (K, n)
-    D: np.ndarray  # int64 (K, n): change of the state code
-    E: np.ndarray  # bool (K, n): goes to s⊥
-
-    def take(self, pos: np.ndarray) -> Slots:
-        return Slots(self.P[:, pos], self.D[:, pos], self.E[:, pos])
+    def take(self, idx: np.ndarray) -> Env:
+        cols = self.cols
+        assert isinstance(cols, Columns)
+        return BlockEnv(int(idx.shape[0]), Columns(cols.decode_one, parent=cols, idx=idx))
 
 
 class Expander:
@@ -74,14 +99,27 @@ class Expander:
         self.reporter = reporter
         self.record: list[Record] | None = None
         self.names = [v.name for v in model.variables]
+        self.position = {n: i for i, n in enumerate(self.names)}
         self.lo = np.array([v.lo for v in model.variables], dtype=np.int64)
         self.radix = np.array([v.radix for v in model.variables], dtype=np.int64)
         self.mult = np.array([v.mult for v in model.variables], dtype=np.int64)
         self.space = int(self.mult[0] * self.radix[0]) if len(self.mult) else 1
+        self.lo_i, self.radix_i, self.mult_i = (a.tolist() for a in (self.lo, self.radix,
+                                                                     self.mult))
+        self.radix_f, self.mult_f = ([float(x) for x in a] for a in (self.radix_i,
+                                                                     self.mult_i))
         self.reported: set[tuple[str, int]] = set()
         self.found = False
         self.exact_ok = True
         self.dens = [1] * len(model.modules)
+        self.tables: dict[int, CommandTable | None] = {}
+        self.uses: dict[object, int] = {}
+        self.read_sets: dict[int, set[int]] = {}
+        # guards and commands evaluated from their expressions (not from tables) so far: the
+        # cost of a block that does not shrink with the block
+        self.evaluated = 0
+        self.guards: dict[object, GuardTable | None] = {}
+        self.stacks: dict[tuple[int, int], StackTable | CommandList | None] = {}
         fan = 0
         for ai in range(len(model.actions)):
             k = 1
@@ -92,14 +130,42 @@ class Expander:
         self.fan = fan  # an upper bound on the transition entries of one state
 
     # -- codes <-> valuations
-    def decode(self, codes: np.ndarray) -> np.ndarray:
+    def decode(self, codes: np.ndarray, extra: int = 0) -> np.ndarray:
+        """The valuations (one row per state) of the codes ``codes``, and ``extra`` more
+        rows of -1 (s⊥)."""
+        n = len(codes)
+        out = np.full((n + extra, len(self.mult)), -1, dtype=np.int64) if extra else \
+            np.empty((n, len(self.mult)), dtype=np.int64)
         if not len(self.mult):
-            return np.zeros((len(codes), 0), dtype=np.int64)
-        return (codes[:, None] // self.mult[None, :]) % self.radix[None, :] + self.lo[None, :]
+            return out
+        if self.space <= FLOAT_EXACT:  # float division is exact here, and much faster
+            q, qq, rest = codes.astype(np.float64), np.empty(n), np.empty(n)
+            for i in range(len(self.mult) - 1, -1, -1):
+                r = self.radix_f[i]
+                np.floor(np.divide(q, r, out=qq), out=qq)
+                out[:n, i] = np.subtract(q, np.multiply(qq, r, out=rest), out=rest)
+                q, qq = qq, q
+        else:
+            q = codes
+            for i in range(len(self.mult) - 1, -1, -1):
+                q, out[:n, i] = np.divmod(q, self.radix[i])
+        out[:n] += self.lo[None, :]
+        return out
+
+    def decode_one(self, codes: np.ndarray, name: str) -> np.ndarray:
+        """The column of variable ``name`` of the states ``codes``."""
+        i = self.position[name]
+        m, r = self.mult_f[i], self.radix_f[i]
+        if self.space <= FLOAT_EXACT:
+            q = np.floor(codes / m) if m != 1 else codes.astype(np.float64)
+            if i:
+                q = q - np.floor(q / r) * r
+            return q.astype(np.int64) + self.lo_i[i]
+        q = codes // self.mult_i[i] if m != 1 else codes
+        return (q % self.radix_i[i] if i else q) + self.lo_i[i]
 
     def env(self, codes: np.ndarray) -> Env:
-        vals = self.decode(codes)
-        return Env(len(codes), {n: vals[:, i] for i, n in enumerate(self.names)})
+        return BlockEnv(len(codes), Columns(self.decode_one, codes))
 
     def describe(self, env: Env, j: int) -> str:
         parts = []
@@ -136,6 +202,7 @@ class Expander:
     # -- one command on the states where it is enabled
     def command_slots(self, cmd: Command, env: Env, rows: np.ndarray) -> Slots:
         """``cmd`` on the block ``env`` (at positions ``rows`` of the expanded block)."""
+        self.evaluated += 1
         n = env.n
         K = len(cmd.branches)
         P = np.empty((K, n))
@@ -193,7 +260,6 @@ class Expander:
 
     def _check_prob(self, br: Branch, p: np.ndarray, env: Env, cmd: Command,
                     rows: np.ndarray) -> None:
-        mod = cmd.module
         assert br.prob is not None
         bad = ~np.isfinite(p)
         if bad.any():
@@ -210,6 +276,14 @@ class Expander:
         if neg.any():
             j = int(np.argmax(neg))
             self.report("E0503", f"the probability is negative ({p[j]:.12g})", br.prob.span, env, j)
+        self.account(br, p, env, cmd, rows)
+
+    def account(self, br: Branch, p: np.ndarray, env: Env, cmd: Command,
+                   rows: np.ndarray) -> None:
+        """Account for the values of ``br``'s probability (a common denominator per module),
+        or record them (:attr:`record`)."""
+        mod = cmd.module
+        assert br.prob is not None
         if not self.exact_ok:
             return
         if self.record is not None:
@@ -223,7 +297,7 @@ class Expander:
             self.exact_ok = False
             return
         for j in first.tolist():
-            vals = {name: int(col[j]) for name, col in env.cols.items()}
+            vals = {name: int(env.cols[name][j]) for name in self.names}
             try:
                 exact = Fraction(br.prob.exact(vals))
             except (EvalError, ValueError, ZeroDivisionError, OverflowError):
@@ -236,10 +310,82 @@ class Expander:
         if self.dens[mod] > 10**9:
             self.exact_ok = False
 
+    # -- tabulated commands (prefc.mdp.tables)
+    def _table(self, cmd: Command) -> CommandTable | None:
+        """``cmd``'s table, built once the command has been evaluated in a few blocks."""
+        return self._tabulated(self.tables, id(cmd),
+                               lambda limit: build_table(self.m, cmd, None, limit, self.reads))
+
+    def stack(self, mi: int, ai: int) -> StackTable | CommandList | None:
+        """Module ``mi``'s stacked table for action ``ai``, built after a few blocks."""
+        return self._tabulated(self.stacks, (mi, ai), lambda limit: build_stack(
+            self.m, self.m.modules[mi].sync[ai], limit, reads=self.reads))
+
+    def reads(self, model: SymbolicModel, cmd: Command) -> set[int]:
+        """The variables ``cmd`` reads or writes (:func:`read_variables`, once each)."""
+        got = self.read_sets.get(id(cmd))
+        if got is None:
+            got = self.read_sets[id(cmd)] = read_variables(model, cmd)
+        return got
+
+    def _tabulated(self, cache: dict, key: object, build):
+        """The table of ``key`` in ``cache``, (re)built at the blocks :func:`retry` names
+        with the limit :func:`table_limit` gives then."""
+        got = cache.get(key)
+        if got is not None:
+            return got
+        uses = self.uses.get(key, 0) + 1
+        self.uses[key] = uses
+        if retry(uses):
+            got = cache[key] = build(table_limit(uses))
+        return got
+
+    @staticmethod
+    def table_key(env: Env, t: CommandTable | GuardTable | StackTable) -> np.ndarray:
+        """Each state's index into ``t`` (cached on the block)."""
+        ck = ("table key", t.vars)
+        got = env.cache.get(ck)
+        if got is None:
+            got = None
+            for name, lo, stride in zip(t.names, t.los, t.strides, strict=True):
+                part = env.cols[name] - lo
+                if stride != 1:
+                    part = part * stride
+                got = part if got is None else got + part
+            if got is None:
+                got = np.zeros(env.n, dtype=np.int64)
+            env.cache[ck] = got
+        return got
+
+    def slots(self, cmd: Command, env: Env, idx: np.ndarray) -> Slots:
+        """``cmd`` on the states at positions ``idx`` of ``env`` (from its table if it has
+        one and nothing there needs reporting, else from its expressions)."""
+        t = self.tables.get(id(cmd))
+        if t is not None:
+            k = self.table_key(env, t)[idx]
+            if t.bad is None or not t.bad[k].any():
+                P, D, E = t.P[:, k], t.D[:, k], t.E[:, k]
+                sub = None
+                for j, br in enumerate(cmd.branches):
+                    if br.prob is not None and self.exact_ok:
+                        sub = env.take(idx) if sub is None else sub
+                        self.account(br, P[j], sub, cmd, idx)
+                return Slots(P, D, E)
+        return self.command_slots(cmd, env.take(idx), idx)
+
     def _guard(self, cmd: Command, env: Env, active: np.ndarray) -> np.ndarray:
         """Where ``cmd`` is enabled among the active states (its guard needed only there)."""
         if cmd.guard.type == "error":
             return active & False
+        t: CommandTable | GuardTable | None = self._table(cmd)
+        if t is None:
+            t = self._tabulated(self.guards, ("guard", id(cmd)),
+                                lambda limit: build_guard(self.m, cmd, limit))
+        if t is not None:
+            k = self.table_key(env, t)
+            if t.guard_bad is None or not (t.guard_bad[k] & active).any():
+                return t.guard[k] & active
+        self.evaluated += 1
         g, failed = self.eval(cmd.guard, env, active)
         g = g & active
         return g if failed is None else g & ~failed
@@ -275,106 +421,23 @@ class Expander:
             idx = np.flatnonzero(g)
             if not len(idx):
                 continue
-            s = self.command_slots(c, env.take(idx), idx)
+            s = self.slots(c, env, idx)
             k = s.P.shape[0]
             P[:, idx] = 0.0
             P[:k, idx], D[:k, idx], E[:k, idx] = s.P, s.D, s.E
         return Slots(P, D, E)
 
     @staticmethod
-    def _pairs(cmd_lists: list[list[Command]], per_cmd: dict, active: np.ndarray
-               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The enabled (state, combination) pairs of one command per synchronising module:
-        ``(state, choice, rank)`` sorted by combination (``itertools.product`` order), then
-        state; ``choice[j]`` is the command index of module j, ``rank`` the combination's
-        number among those enabled somewhere. Only enabled (state, command) pairs are joined,
-        so the cost follows the enabled combinations, not the product of the command counts."""
-        n = len(active)
-        sizes = [len(lst) for lst in cmd_lists]
-        if math.prod(sizes) >= 1 << 62:  # too many to number: one combination at a time
-            states, choices = [], []
-            for combo in itertools.product(*(range(k) for k in sizes)):
-                mask = active.copy()
-                for lst, k in zip(cmd_lists, combo, strict=True):
-                    mask &= per_cmd[id(lst[k])][0]
-                idx = np.flatnonzero(mask)
-                if len(idx):
-                    states.append(idx)
-                    choices.append(np.repeat(np.array(combo, np.int64)[:, None], len(idx), 1))
-            if not states:
-                return (np.empty(0, np.int64), np.empty((len(sizes), 0), np.int64),
-                        np.empty(0, np.int64))
-            lens = [len(x) for x in states]
-            return (np.concatenate(states), np.concatenate(choices, axis=1),
-                    np.repeat(np.arange(len(states)), lens))
-        if len(cmd_lists) == 1:  # one module (e.g. PRISM's unlabelled commands): no join
-            parts = [(k, per_cmd[id(c)][1]) for k, c in enumerate(cmd_lists[0])]
-            parts = [(k, idx) for k, idx in parts if len(idx)]
-            if not parts:
-                return (np.empty(0, np.int64), np.empty((1, 0), np.int64),
-                        np.empty(0, np.int64))
-            lens = [len(idx) for _, idx in parts]
-            return (np.concatenate([idx for _, idx in parts]),
-                    np.repeat(np.array([k for k, _ in parts], np.int64), lens)[None, :],
-                    np.repeat(np.arange(len(parts)), lens))
-        state = np.flatnonzero(active)
-        code = np.zeros(len(state), dtype=np.int64)
-        for lst, size in zip(cmd_lists, sizes, strict=True):
-            guards = np.array([per_cmd[id(c)][0] for c in lst])  # (commands, states)
-            at_state, at_cmd = np.nonzero(guards.T)  # the enabled pairs, by state
-            per_state = np.bincount(at_state, minlength=n)
-            count = per_state[state]
-            first = (np.cumsum(per_state) - per_state)[state]
-            reps = np.repeat(np.arange(len(state)), count)
-            offset = np.arange(len(reps)) - np.repeat(np.cumsum(count) - count, count)
-            state, code = state[reps], code[reps] * size + at_cmd[first[reps] + offset]
-        order = np.lexsort((state, code))
-        state, code = state[order], code[order]
-        rank = np.cumsum(np.concatenate([[False], code[1:] != code[:-1]])) if len(code) \
-            else code
-        choice = np.empty((len(sizes), len(code)), dtype=np.int64)
-        rest = code
-        for j in range(len(sizes) - 1, -1, -1):
-            choice[j], rest = rest % sizes[j], rest // sizes[j]
-        return state, choice, rank
-
-    @staticmethod
-    def _gather(cmds: list[Command], choice: np.ndarray, state: np.ndarray, per_cmd: dict,
-                record: list | None, whole: bool) -> Slots:
-        """One module's slots on the pairs: each pair's command's distribution at its state
-        (padded with zero-probability slots to the module's most branches). ``whole``: the
-        pairs of a command are all its states (the module synchronises with no other)."""
-        used = distinct_ints(choice)
-        K = max(per_cmd[id(cmds[k])][2].P.shape[0] for k in used.tolist())
-        n = len(state)
-        if len(used) == 1:
-            _, gidx, slots = per_cmd[id(cmds[int(used[0])])]
-            if record is not None:
-                record.append((cmds[int(used[0])], None, state, None))
-            same = whole or np.array_equal(gidx, state)  # the pairs: the command's states
-            return slots if same else slots.take(np.searchsorted(gidx, state))
-        P = np.zeros((K, n))
-        D = np.zeros((K, n), dtype=np.int64)
-        E = np.zeros((K, n), dtype=bool)
-        if whole:  # the pairs come command by command already
-            order = np.arange(n)
-            bounds = np.searchsorted(choice, np.append(used, used[-1] + 1))
-        else:
-            order = np.argsort(choice, kind="stable")
-            bounds = np.searchsorted(choice[order], np.append(used, used[-1] + 1))
-        for i, k in enumerate(used.tolist()):
-            sel = order[bounds[i]:bounds[i + 1]]
-            _, gidx, slots = per_cmd[id(cmds[k])]
-            if record is not None:
-                record.append((cmds[k], None, state[sel], None))
-            kc = slots.P.shape[0]
-            if whole:
-                P[:kc, sel], D[:kc, sel], E[:kc, sel] = slots.P, slots.D, slots.E
-                continue
-            pos = np.searchsorted(gidx, state[sel])
-            P[:kc, sel], D[:kc, sel], E[:kc, sel] = (slots.P[:, pos], slots.D[:, pos],
-                                                     slots.E[:, pos])
-        return Slots(P, D, E)
+    def _entries(parts: list[list[np.ndarray]], group_action: list[int], ai: int,
+                 state: np.ndarray, rank: np.ndarray, n_combos: int, P: np.ndarray,
+                 D: np.ndarray, E: np.ndarray) -> None:
+        """Append an action's transition entries (state, group, successor, probability)."""
+        kk, jj = np.nonzero(P > 0)
+        parts[0].append(state[jj])
+        parts[1].append(len(group_action) + rank[jj])
+        parts[2].append(np.where(E[kk, jj], -1, D[kk, jj]))
+        parts[3].append(P[kk, jj])
+        group_action.extend([ai] * n_combos)
 
     # -- expand a block of states: rows (state, group) and their merged successors
     def expand(self, codes: np.ndarray):
@@ -399,12 +462,21 @@ class Expander:
             for mi, mod in enumerate(m.modules)
             if mod.env and len(mod.sync) < n_act
         }
-        st_parts, grp_parts, succ_parts, prob_parts = [], [], [], []
+        parts: list[list[np.ndarray]] = [[], [], [], []]
+        st_parts, grp_parts, succ_parts, prob_parts = parts
         group_action: list[int] = []
         for ai in range(len(m.actions)):
             if (m.actions[ai] == END_ACTION and m.terminate) or ai == m.deadlock_action:
                 continue
             sync_mods = [mi for mi, mod in enumerate(m.modules) if ai in mod.sync]
+            got = None
+            if not any(mod.env for mi, mod in enumerate(m.modules) if mi not in sync_mods):
+                got = stacked_choices(self, ai, sync_mods, env, active, codes)
+            if got is not None:
+                state, rank, n_combos, P, D, E = got
+                if n_combos:
+                    self._entries(parts, group_action, ai, state, rank, n_combos, P, D, E)
+                continue
             per_cmd: dict[int, tuple[np.ndarray, np.ndarray, Slots | None]] = {}
             cmd_lists = []
             for mi in sync_mods:
@@ -414,7 +486,7 @@ class Expander:
                     lst.append(c)
                     per_cmd[id(c)] = (g, np.flatnonzero(g), None)
                 cmd_lists.append(lst)
-            state, choice, rank = self._pairs(cmd_lists, per_cmd, active)
+            state, choice, rank = enabled_pairs(cmd_lists, per_cmd, active)
             if not len(state):
                 continue
             n_combos = int(rank[-1]) + 1
@@ -428,8 +500,8 @@ class Expander:
                 c = cmd_lists[j][k]
                 g, gidx, slots = per_cmd[id(c)]
                 if slots is None:
-                    per_cmd[id(c)] = (g, gidx, self.command_slots(c, env.take(gidx), gidx))
-            slot_sets = [self._gather(cmd_lists[j], choice[j], state, per_cmd,
+                    per_cmd[id(c)] = (g, gidx, self.slots(c, env, gidx))
+            slot_sets = [gather_slots(cmd_lists[j], choice[j], state, per_cmd,
                                       record=self.record, whole=len(cmd_lists) == 1)
                          for j in range(len(cmd_lists))]
             for mi, mod in enumerate(m.modules):
@@ -451,12 +523,7 @@ class Expander:
                 live = (P > 0).any(axis=1)
                 if not live.all():
                     P, D, E = P[live], D[live], E[live]
-            kk, jj = np.nonzero(P > 0)
-            st_parts.append(state[jj])
-            grp_parts.append(len(group_action) + rank[jj])
-            succ_parts.append(np.where(E[kk, jj], -1, D[kk, jj]))
-            prob_parts.append(P[kk, jj])
-            group_action.extend([ai] * n_combos)
+            self._entries(parts, group_action, ai, state, rank, n_combos, P, D, E)
         if m.deadlock_action is not None:  # PRISM: a deadlock state loops on itself
             has = np.zeros(n, dtype=bool)
             for part in st_parts:
