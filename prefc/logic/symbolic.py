@@ -19,8 +19,10 @@ import numpy as np
 from prefc.logic.alphabet import Letter, letter_sort_key
 from prefc.logic.dfa import DFA, minimize
 from prefc.logic.guards import SPACE, Guard, GuardSpace
+from prefc.logic.partition import FlatEdges, exact_blocks
 
 Edges = tuple[tuple[int, Guard], ...]  # (target, guard) per edge of one state
+VECTORISED_FROM = 2_000  # edges from which minimisation refines all states at once
 
 
 @dataclass(frozen=True, eq=False)
@@ -150,17 +152,22 @@ def _merged(edges: Edges, block: np.ndarray, space: GuardSpace) -> dict[int, Gua
     return out
 
 
-def moore_blocks(edges: Sequence[Edges], output: Sequence[Hashable]) -> np.ndarray:
+def moore_blocks(edges: Sequence[Edges], output: Sequence[Hashable],
+                 space: GuardSpace | None = None) -> np.ndarray:
     """Coarsest partition refining ``output`` and stable under every letter.
 
     Signature refinement with a worklist: a state's signature (its block, and per target
     block the union of the guards into it) is recomputed only when one of its targets
     changed block, so the guard unions are paid per change, not per state and round. A
-    block that splits keeps its id for the part that is largest (first on ties)."""
+    block that splits keeps its id for the part that is largest (first on ties). With the
+    guards' ``space``, automata of ``VECTORISED_FROM`` edges or more are refined all states
+    at once instead (``prefc.logic.partition``): the same partition, other block ids."""
     block, count = _dense(list(output))
     n = len(edges)
     if count == n:
         return block
+    if space is not None and sum(len(e) for e in edges) >= VECTORISED_FROM:
+        return exact_blocks(FlatEdges(edges, space), block)
     block_of = block.tolist()
     preds: list[list[int]] = [[] for _ in range(n)]
     for q, e in enumerate(edges):
@@ -238,7 +245,7 @@ def minimize_symbolic(
     """Minimal Moore machine on ``output`` as a symbolic DFA (``accepting`` per original
     state, default: ``output`` itself as bools), reachable part, canonically numbered
     (unless ``canonical=False``: see ``canonical_quotient``)."""
-    block = moore_blocks(edges, output)
+    block = moore_blocks(edges, output, space)
     new_edges, reps = canonical_quotient(edges, block, initial, space, canonical)
     acc = np.asarray(output if accepting is None else accepting)[reps].astype(bool)
     return SymbolicDFA(tuple(sorted(atoms)), tuple(new_edges), acc, 0, space)
