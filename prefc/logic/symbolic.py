@@ -19,6 +19,7 @@ import numpy as np
 from prefc.logic.alphabet import Letter, letter_sort_key
 from prefc.logic.dfa import DFA, minimize
 from prefc.logic.guards import SPACE, Guard, GuardSpace
+from prefc.logic.pair_product import pair_product
 from prefc.logic.partition import FlatEdges, exact_blocks
 
 Edges = tuple[tuple[int, Guard], ...]  # (target, guard) per edge of one state
@@ -144,11 +145,22 @@ def _dense(keys: Sequence[Hashable]) -> tuple[np.ndarray, int]:
     return out, len(ids)
 
 
-def _merged(edges: Edges, block: np.ndarray, space: GuardSpace) -> dict[int, Guard]:
+def _merged(edges: Edges, block_of: list[int], space: GuardSpace) -> dict[int, Guard]:
     out: dict[int, Guard] = {}
     for t, g in edges:
-        b = int(block[t])
+        b = block_of[t]
         out[b] = space.disjoin(out[b], g) if b in out else g
+    return out
+
+
+def _merged_keyed(edges: Edges, keys: Sequence[tuple[int, int]], block_of: list[int]
+                  ) -> dict[int, tuple[tuple[int, int], Guard]]:
+    """Per target block: the least letter key and the union of the guards into it."""
+    out: dict[int, tuple[tuple[int, int], Guard]] = {}
+    for (t, g), k in zip(edges, keys, strict=True):
+        b = block_of[t]
+        got = out.get(b)
+        out[b] = (k, g) if got is None else (min(got[0], k), got[1] | g)
     return out
 
 
@@ -207,46 +219,59 @@ def moore_blocks(edges: Sequence[Edges], output: Sequence[Hashable],
 
 def canonical_quotient(
     edges: Sequence[Edges], block: np.ndarray, initial: int, space: GuardSpace,
-    canonical: bool = True,
+    canonical: bool = True, letter_keys: Sequence[Sequence[tuple[int, int]]] | None = None,
 ) -> tuple[list[Edges], np.ndarray]:
     """Quotient by ``block`` in canonical BFS order (a state's targets in the order of their
     least letters; with ``canonical=False`` in edge order, cheaper, for intermediate
-    automata); returns the edges and, per new state, one original state it stands for."""
+    automata); returns the edges and, per new state, one original state it stands for.
+    ``letter_keys``: the least-letter key (``GuardSpace.letter_key``) of every edge, when
+    known (a union's is the least of its parts')."""
     n_blocks = int(block.max()) + 1 if len(block) else 0
     rep = np.full(n_blocks, -1, dtype=np.int64)
-    for q in range(len(edges) - 1, -1, -1):
-        rep[block[q]] = q
-    new_id = np.full(n_blocks, -1, dtype=np.int64)
-    order: list[int] = [int(block[initial])]
+    present, first = np.unique(block, return_index=True)
+    rep[present] = first  # the first member of each block
+    rep_of = rep.tolist()
+    block_of = block.tolist()
+    new_id = [-1] * n_blocks
+    order: list[int] = [block_of[initial]]
     new_id[order[0]] = 0
-    out_edges: list[list[tuple[int, Guard]]] = []
+    out_edges: list[tuple[tuple[int, Guard], ...]] = []
     head = 0
     while head < len(order):
         b = order[head]
         head += 1
-        merged = list(_merged(edges[rep[b]], block, space).items())
-        if canonical:
-            merged.sort(key=lambda item: space.letter_key(item[1]))
+        r = rep_of[b]
+        if letter_keys is not None and canonical:
+            keyed = sorted(_merged_keyed(edges[r], letter_keys[r], block_of).items(),
+                           key=lambda item: item[1][0])
+            merged = [(tb, g) for tb, (_, g) in keyed]
+        else:
+            merged = list(_merged(edges[r], block_of, space).items())
+            if canonical:
+                merged.sort(key=lambda item: space.letter_key(item[1]))
         row = []
         for target_block, g in merged:
-            if new_id[target_block] < 0:
-                new_id[target_block] = len(order)
+            got = new_id[target_block]
+            if got < 0:
+                got = new_id[target_block] = len(order)
                 order.append(target_block)
-            row.append((int(new_id[target_block]), g))
-        out_edges.append(row)
+            row.append((got, g))
+        out_edges.append(tuple(row))
     reps = rep[np.asarray(order, dtype=np.int64)]
-    return [tuple(r) for r in out_edges], reps
+    return out_edges, reps
 
 
 def minimize_symbolic(
     atoms: Sequence[str], edges: Sequence[Edges], output: Sequence[Hashable], initial: int,
     space: GuardSpace = SPACE, accepting: np.ndarray | None = None, canonical: bool = True,
+    letter_keys: Sequence[Sequence[tuple[int, int]]] | None = None,
 ) -> SymbolicDFA:
     """Minimal Moore machine on ``output`` as a symbolic DFA (``accepting`` per original
     state, default: ``output`` itself as bools), reachable part, canonically numbered
-    (unless ``canonical=False``: see ``canonical_quotient``)."""
+    (unless ``canonical=False``: see ``canonical_quotient``, also for ``letter_keys``)."""
     block = moore_blocks(edges, output, space)
-    new_edges, reps = canonical_quotient(edges, block, initial, space, canonical)
+    new_edges, reps = canonical_quotient(edges, block, initial, space, canonical,
+                                         letter_keys)
     acc = np.asarray(output if accepting is None else accepting)[reps].astype(bool)
     return SymbolicDFA(tuple(sorted(atoms)), tuple(new_edges), acc, 0, space)
 
@@ -358,16 +383,29 @@ def combine(dfas: Sequence[SymbolicDFA], op: Callable[[np.ndarray], np.ndarray],
     one column per DFA) holds; the empty word stays rejected. ``deciding``: the acceptance
     of a component's sink that decides ``op`` (False for a conjunction, True for a
     disjunction; see ``product_reach_symbolic``)."""
-    absorbing = None if deciding is None else [sinks(d, deciding) for d in dfas]
-    comps, edges = product_reach_symbolic(dfas, absorbing, ordered=canonical)
+    space = dfas[0].space
+    letter_keys = None
+    if len(dfas) == 2:
+        a, b = dfas
+        stop_a, stop_b = ((sinks(a, deciding), sinks(b, deciding)) if deciding is not None
+                          else (frozenset(), frozenset()))
+        disjoint = set(a.atoms).isdisjoint(b.atoms)
+        comps, edges, letter_keys = pair_product(
+            a.edges, a.initial, b.edges, b.initial, stop_a, stop_b, space, disjoint,
+            with_keys=canonical and disjoint)
+    else:
+        absorbing = None if deciding is None else [sinks(d, deciding) for d in dfas]
+        comps, edges = product_reach_symbolic(dfas, absorbing, ordered=canonical)
     acc_cols = np.stack([d.accepting[comps[:, i]] for i, d in enumerate(dfas)], axis=1)
     acc = np.asarray(op(acc_cols), dtype=bool)
     # a fresh initial state for the empty word (the product's may be re-entered)
     edges.append(edges[0])
+    if letter_keys is not None:
+        letter_keys.append(letter_keys[0])
     acc = np.concatenate([acc, [False]])
     atoms = sorted({a for d in dfas for a in d.atoms})
-    return minimize_symbolic(atoms, edges, acc.tolist(), len(edges) - 1, dfas[0].space,
-                             canonical=canonical)
+    return minimize_symbolic(atoms, edges, acc.tolist(), len(edges) - 1, space,
+                             canonical=canonical, letter_keys=letter_keys)
 
 
 def intersection(a: SymbolicDFA, b: SymbolicDFA, canonical: bool = True) -> SymbolicDFA:
