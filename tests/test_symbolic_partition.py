@@ -3,6 +3,8 @@ worklist refinement, and the whole translation with it against the explicit one.
 
 from __future__ import annotations
 
+from contextlib import contextmanager
+
 import numpy as np
 from hypothesis import given, settings
 
@@ -13,7 +15,7 @@ from prefc.logic.guards import SPACE
 from prefc.logic.partition import FlatEdges, exact_blocks
 from prefc.logic.progression import ltlf_to_dfa_by_letters
 from prefc.logic.symbolic_progression import ltlf_to_symbolic
-from tests.test_symbolic import formula_and_atoms
+from tests.test_symbolic import formula_and_atoms, formulas
 
 
 def _same_partition(a: np.ndarray, b: np.ndarray) -> bool:
@@ -40,20 +42,43 @@ def test_vectorised_refinement_is_the_worklist_partition(c1, c2) -> None:
     assert _same_partition(got, want)
 
 
-@settings(max_examples=150, deadline=None)
-@given(case=formula_and_atoms())
-def test_translation_with_vectorised_minimisation_is_the_explicit_one(case) -> None:
-    f, atoms = case
-    old = sym.VECTORISED_FROM
-    sym.VECTORISED_FROM = 0
+@contextmanager
+def arrays_always():
+    """Every minimisation and product on arrays, however small."""
+    old = sym.VECTORISED_FROM, sym.FLAT_FROM
+    sym.VECTORISED_FROM = sym.FLAT_FROM = 0
     try:
-        got = ltlf_to_symbolic(f, atoms)
+        yield
     finally:
-        sym.VECTORISED_FROM = old
+        sym.VECTORISED_FROM, sym.FLAT_FROM = old
+
+
+@settings(max_examples=200, deadline=None)
+@given(case=formula_and_atoms())
+def test_translation_on_arrays_is_the_explicit_one(case) -> None:
+    f, atoms = case
+    with arrays_always():
+        got = ltlf_to_symbolic(f, atoms)
     alphabet = powerset_alphabet(atoms)
     want = ltlf_to_dfa_by_letters(f, alphabet)
     assert sym.to_explicit(got, alphabet).same_as(want), str(f)
     assert got.n_states == want.n_states
+    assert got.same_as(ltlf_to_symbolic(f, atoms))  # numbered as without arrays
+
+
+@settings(max_examples=80, deadline=None)
+@given(formula_and_atoms(), formula_and_atoms())
+def test_boolean_operations_on_arrays_are_the_loops_ones(c1, c2) -> None:
+    (f, a1), (g, a2) = c1, c2
+    atoms = sorted(set(a1) | set(a2))
+    sf, sg = ltlf_to_symbolic(f, atoms), ltlf_to_symbolic(g, atoms)
+    for op in (sym.intersection, sym.union, sym.iff):
+        want = op(sf, sg)
+        with arrays_always():
+            got = op(sf, sg)
+            loose = op(sf, sg, canonical=False)
+        assert got.same_as(want)
+        assert sym.equivalent(loose, want) and loose.n_states == want.n_states
 
 
 def test_large_products_are_minimised_all_at_once() -> None:
@@ -63,3 +88,16 @@ def test_large_products_are_minimised_all_at_once() -> None:
     d = ltlf_to_symbolic(gfand(10))
     assert d.n_states == 2**9 + 1
     assert d.n_edges == 3**9 + 2**9 + 1 >= sym.VECTORISED_FROM
+
+
+@settings(max_examples=80, deadline=None)
+@given(formula_and_atoms(), formulas(["u", "v", "w"]))
+def test_products_over_disjoint_atoms_on_arrays_are_the_loops_ones(c1, g) -> None:
+    """Disjoint atoms: the letter keys of the product's edges come from the parts'."""
+    f, _ = c1
+    sf, sg = ltlf_to_symbolic(f), ltlf_to_symbolic(g)
+    for op in (sym.intersection, sym.union, sym.iff):
+        want = op(sf, sg)
+        with arrays_always():
+            got = op(sf, sg)
+        assert got.same_as(want), (str(f), str(g))

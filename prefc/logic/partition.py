@@ -39,6 +39,15 @@ class FlatEdges:
         self.true: Guard = space.true
         self.false: Guard = space.false
 
+    @classmethod
+    def from_arrays(cls, n: int, src: np.ndarray, tgt: np.ndarray, guards: list[Guard],
+                    space: GuardSpace) -> FlatEdges:
+        """Edges given as arrays already (``src`` non-decreasing)."""
+        flat = cls([], space)
+        flat.n, flat.src, flat.tgt, flat.guards = n, src, tgt, guards
+        flat.keys = np.fromiter((int(g) for g in guards), np.int64, len(guards))
+        return flat
+
 
 def _mix(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """A 64-bit hash of pairs (splitmix-style finaliser of a linear combination)."""

@@ -18,12 +18,14 @@ import numpy as np
 
 from prefc.logic.alphabet import Letter, letter_sort_key
 from prefc.logic.dfa import DFA, minimize
+from prefc.logic.flat_product import flat_minimal, flat_product, with_fresh_initial
 from prefc.logic.guards import SPACE, Guard, GuardSpace
 from prefc.logic.pair_product import pair_product
 from prefc.logic.partition import FlatEdges, exact_blocks
 
 Edges = tuple[tuple[int, Guard], ...]  # (target, guard) per edge of one state
 VECTORISED_FROM = 2_000  # edges from which minimisation refines all states at once
+FLAT_FROM = 20_000  # edge pairs (|E_a|·|E_b|) from which a product runs on edge arrays
 
 
 @dataclass(frozen=True, eq=False)
@@ -390,6 +392,10 @@ def combine(dfas: Sequence[SymbolicDFA], op: Callable[[np.ndarray], np.ndarray],
         stop_a, stop_b = ((sinks(a, deciding), sinks(b, deciding)) if deciding is not None
                           else (frozenset(), frozenset()))
         disjoint = set(a.atoms).isdisjoint(b.atoms)
+        if a.n_edges * b.n_edges >= FLAT_FROM:
+            got = _flat_combine(a, b, op, stop_a, stop_b, disjoint, canonical)
+            if got is not None:
+                return got
         comps, edges, letter_keys = pair_product(
             a.edges, a.initial, b.edges, b.initial, stop_a, stop_b, space, disjoint,
             with_keys=canonical and disjoint)
@@ -406,6 +412,23 @@ def combine(dfas: Sequence[SymbolicDFA], op: Callable[[np.ndarray], np.ndarray],
     atoms = sorted({a for d in dfas for a in d.atoms})
     return minimize_symbolic(atoms, edges, acc.tolist(), len(edges) - 1, space,
                              canonical=canonical, letter_keys=letter_keys)
+
+
+def _flat_combine(a: SymbolicDFA, b: SymbolicDFA, op: Callable[[np.ndarray], np.ndarray],
+                  stop_a: frozenset[int], stop_b: frozenset[int], disjoint: bool,
+                  canonical: bool) -> SymbolicDFA | None:
+    """``combine`` of two large DFAs on edge arrays (``prefc.logic.flat_product``)."""
+    p = flat_product(a.edges, a.initial, b.edges, b.initial, stop_a, stop_b, a.space,
+                     disjoint, with_keys=canonical and disjoint)
+    if p is None:
+        return None
+    acc_cols = np.stack([a.accepting[p.comps[:, 0]], b.accepting[p.comps[:, 1]]], axis=1)
+    acc = np.concatenate([np.asarray(op(acc_cols), dtype=bool), [False]])
+    n = len(p.comps)
+    src, tgt, guards, keys = with_fresh_initial(p)
+    edges, reps = flat_minimal(n + 1, src, tgt, guards, keys, acc, n, a.space, canonical)
+    atoms = tuple(sorted(set(a.atoms) | set(b.atoms)))
+    return SymbolicDFA(atoms, tuple(edges), acc[reps], 0, a.space)
 
 
 def intersection(a: SymbolicDFA, b: SymbolicDFA, canonical: bool = True) -> SymbolicDFA:

@@ -1,0 +1,294 @@
+"""Large Boolean combinations of two guarded DFAs, on edge arrays from product to quotient.
+
+The reachable product is explored a BFS layer at a time with numpy (every pair of edges of
+the layer's states at once; pairs of states indexed in a dense table), so the only work per
+product edge left in Python is the conjunction of its two guards. Minimisation runs on the
+same arrays (``prefc.logic.partition``), and so does the quotient, whose canonical order
+(a state's targets by the least letters of their guards, see ``prefc.logic.symbolic``)
+comes from the parts' letter keys when the atoms are disjoint. Only the minimal result is
+turned into per-state edge tuples.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from prefc.logic.guards import Guard, GuardSpace
+from prefc.logic.partition import FlatEdges, exact_blocks
+
+MAX_PAIRS = 1 << 24  # state pairs beyond which the dense pair index is not used
+_MASK_LIMIT = 1 << 62  # letter masks that fit an int64 (one bit per declared name)
+
+
+class Csr:
+    """The edges of one DFA as arrays: per state a range of ``tgt``/``guards``."""
+
+    def __init__(self, edges: Sequence[Sequence[tuple[int, Guard]]]) -> None:
+        counts = np.fromiter((len(e) for e in edges), np.int64, len(edges))
+        self.count = counts
+        self.start = np.r_[0, np.cumsum(counts)[:-1]].astype(np.int64)
+        self.tgt = np.fromiter((t for e in edges for t, _ in e), np.int64, int(counts.sum()))
+        self.guards = [g for e in edges for _, g in e]
+
+    def letter_keys(self, space: GuardSpace) -> tuple[np.ndarray, np.ndarray] | None:
+        """(size, mask) of every edge's least letter, None if a mask outgrows int64."""
+        keys = [space.letter_key(g) for g in self.guards]
+        if any(-k[1] >= _MASK_LIMIT for k in keys):
+            return None
+        size = np.fromiter((k[0] for k in keys), np.int64, len(keys))
+        mask = np.fromiter((-k[1] for k in keys), np.int64, len(keys))
+        return size, mask
+
+
+def _ranges(start: np.ndarray, count: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The concatenated ranges ``start[i] .. start[i] + count[i]`` and the owner ``i`` of
+    each element."""
+    total = int(count.sum())
+    owner = np.repeat(np.arange(len(count), dtype=np.int64), count)
+    offset = np.arange(total, dtype=np.int64) - np.repeat(np.cumsum(count) - count, count)
+    return start[owner] + offset, owner
+
+
+class FlatProduct:
+    """A reachable product: ``comps[q]`` the component states of product state ``q``,
+    edges as arrays (``src`` non-decreasing) and, when known, their letter keys."""
+
+    def __init__(self, comps: np.ndarray, src: np.ndarray, tgt: np.ndarray,
+                 guards: list[Guard], keys: tuple[np.ndarray, np.ndarray] | None) -> None:
+        self.comps, self.src, self.tgt, self.guards, self.keys = comps, src, tgt, guards, keys
+
+
+def flat_product(a_edges: Sequence, a_initial: int, b_edges: Sequence, b_initial: int,
+                 stop_a: frozenset[int], stop_b: frozenset[int], space: GuardSpace,
+                 disjoint: bool, with_keys: bool) -> FlatProduct | None:
+    """As ``prefc.logic.pair_product.pair_product``, on arrays; None where the pair index
+    would be too large."""
+    na, nb = len(a_edges), len(b_edges)
+    if na * nb > MAX_PAIRS:
+        return None
+    A, B = Csr(a_edges), Csr(b_edges)
+    keys_a = keys_b = None
+    if with_keys:
+        keys_a, keys_b = A.letter_keys(space), B.letter_keys(space)
+        if keys_a is None or keys_b is None:
+            keys_a = keys_b = None
+    a_stop = np.zeros(na, dtype=bool)
+    a_stop[list(stop_a)] = True
+    b_stop = np.zeros(nb, dtype=bool)
+    b_stop[list(stop_b)] = True
+    false = space.false
+    index = np.full(na * nb, -1, dtype=np.int64)
+    code0 = a_initial * nb + b_initial
+    index[code0] = 0
+    comps = [np.array([code0])]
+    n_known = 1
+    sink = -1
+    frontier = np.array([code0], dtype=np.int64)
+    parts_src, parts_tgt, parts_size, parts_mask = [], [], [], []
+    guards: list[Guard] = []
+    while len(frontier):
+        fid = index[frontier]
+        qa, qb = frontier // nb, frontier % nb
+        ia, own = _ranges(A.start[qa], A.count[qa])
+        ta = A.tgt[ia]
+        sunk_a = a_stop[ta]
+        ia_on, own_on = ia[~sunk_a], own[~sunk_a]
+        ib, k = _ranges(B.start[qb[own_on]], B.count[qb[own_on]])
+        pa, powner = ia_on[k], own_on[k]
+        ga, gb = A.guards, B.guards
+        pg = [ga[i] & gb[j] for i, j in zip(pa.tolist(), ib.tolist(), strict=True)]
+        if not disjoint:
+            live = np.fromiter((g != false for g in pg), bool, len(pg))
+            if not live.all():
+                pg = [g for g, ok in zip(pg, live.tolist(), strict=True) if ok]
+                pa, ib, powner = pa[live], ib[live], powner[live]
+        tb = B.tgt[ib]
+        sunk_b = b_stop[tb]
+        if keys_a is not None and keys_b is not None:
+            p_size = keys_a[0][pa] + keys_b[0][ib]
+            p_mask = keys_a[1][pa] | keys_b[1][ib]
+        # into the sink: a-edges into a deciding state, pairs whose b-edge enters one
+        sunk_owner = np.r_[own[sunk_a], powner[sunk_b]]
+        if len(sunk_owner):
+            sunk_guards = [ga[i] for i in ia[sunk_a].tolist()] + [
+                g for g, s in zip(pg, sunk_b.tolist(), strict=True) if s]
+            if sink < 0:
+                sink = n_known
+                n_known += 1
+            order = np.argsort(sunk_owner, kind="stable")
+            so = sunk_owner[order]
+            heads = np.flatnonzero(np.r_[True, so[1:] != so[:-1]])
+            ends = np.r_[heads[1:], len(so)]
+            order_l = order.tolist()
+            for h, e in zip(heads.tolist(), ends.tolist(), strict=True):
+                g = sunk_guards[order_l[h]]
+                for j in order_l[h + 1:e]:
+                    g = g | sunk_guards[j]
+                guards.append(g)
+            parts_src.append(fid[so[heads]])
+            parts_tgt.append(np.full(len(heads), sink, dtype=np.int64))
+            if keys_a is not None and keys_b is not None:
+                s_size = np.r_[keys_a[0][ia[sunk_a]], p_size[sunk_b]][order]
+                s_mask = np.r_[keys_a[1][ia[sunk_a]], p_mask[sunk_b]][order]
+                # the least key per owner: size up, then mask down
+                by = np.lexsort((-s_mask, s_size, so))
+                first = by[np.flatnonzero(np.r_[True, so[by][1:] != so[by][:-1]])]
+                parts_size.append(s_size[first])
+                parts_mask.append(s_mask[first])
+        on = ~sunk_b
+        codes = A.tgt[pa[on]] * nb + tb[on]
+        ids = index[codes]
+        fresh = ids < 0
+        if fresh.any():
+            uniq, first_at = np.unique(codes[fresh], return_index=True)
+            new_codes = uniq[np.argsort(first_at, kind="stable")]
+            index[new_codes] = np.arange(n_known, n_known + len(new_codes))
+            n_known += len(new_codes)
+            comps.append(new_codes)
+            ids = index[codes]
+        else:
+            new_codes = np.zeros(0, dtype=np.int64)
+        parts_src.append(fid[powner[on]])
+        parts_tgt.append(ids)
+        guards.extend(g for g, s in zip(pg, sunk_b.tolist(), strict=True) if not s)
+        if keys_a is not None and keys_b is not None:
+            parts_size.append(p_size[on])
+            parts_mask.append(p_mask[on])
+        frontier = new_codes
+    all_codes = np.concatenate(comps)
+    state_of = index[all_codes]
+    n = n_known
+    comp = np.zeros((n, 2), dtype=np.int64)
+    comp[state_of, 0], comp[state_of, 1] = all_codes // nb, all_codes % nb
+    src = np.concatenate(parts_src)
+    tgt = np.concatenate(parts_tgt)
+    keys = None
+    if keys_a is not None and keys_b is not None:
+        keys = (np.concatenate(parts_size), np.concatenate(parts_mask))
+    if sink >= 0:
+        comp[sink] = (min(stop_a), b_initial) if stop_a else (a_initial, min(stop_b))
+        src, tgt = np.r_[src, sink], np.r_[tgt, sink]
+        guards.append(space.true)
+        if keys is not None:
+            keys = (np.r_[keys[0], 0], np.r_[keys[1], 0])
+    order = np.argsort(src, kind="stable")
+    guards = [guards[i] for i in order.tolist()]
+    if keys is not None:
+        keys = (keys[0][order], keys[1][order])
+    return FlatProduct(comp, src[order], tgt[order], guards, keys)
+
+
+def with_fresh_initial(p: FlatProduct) -> tuple[np.ndarray, np.ndarray, list[Guard],
+                                                tuple[np.ndarray, np.ndarray] | None]:
+    """The edges with one more state (the last) that copies the edges of state 0: the
+    initial state for the empty word, which no word re-enters."""
+    n = len(p.comps)
+    of0 = np.flatnonzero(p.src == 0)
+    src = np.r_[p.src, np.full(len(of0), n, dtype=np.int64)]
+    tgt = np.r_[p.tgt, p.tgt[of0]]
+    guards = p.guards + [p.guards[i] for i in of0.tolist()]
+    keys = None if p.keys is None else (np.r_[p.keys[0], p.keys[0][of0]],
+                                        np.r_[p.keys[1], p.keys[1][of0]])
+    return src, tgt, guards, keys
+
+
+def flat_minimal(n: int, src: np.ndarray, tgt: np.ndarray, guards: list[Guard],
+                 keys: tuple[np.ndarray, np.ndarray] | None, output: np.ndarray,
+                 initial: int, space: GuardSpace, canonical: bool
+                 ) -> tuple[list[tuple[tuple[int, Guard], ...]], np.ndarray]:
+    """Minimise (Moore, on ``output``) and number the quotient in BFS order, canonically
+    if asked; returns the edges per new state and one original state per new state."""
+    block0 = np.unique(output, return_inverse=True)[1].reshape(-1).astype(np.int64)
+    block = exact_blocks(FlatEdges.from_arrays(n, src, tgt, guards, space), block0)
+    n_blocks = int(block.max()) + 1
+    present, first = np.unique(block, return_index=True)
+    rep = np.zeros(n_blocks, dtype=np.int64)
+    rep[present] = first
+    e = np.flatnonzero(rep[block[src]] == src)  # the edges of the representatives
+    g_src, g_tgt = block[src[e]], block[tgt[e]]
+    if keys is not None:
+        e_size, e_mask = keys[0][e], keys[1][e]
+        by = np.lexsort((-e_mask, e_size, g_tgt, g_src))  # in a group, the least key first
+    else:
+        by = np.lexsort((g_tgt, g_src))
+    gs, gt = g_src[by], g_tgt[by]
+    heads = np.flatnonzero(np.r_[True, (gs[1:] != gs[:-1]) | (gt[1:] != gt[:-1])])
+    ends = np.r_[heads[1:], len(by)]
+    by_l = by.tolist()
+    e_l = e.tolist()
+    merged: list[Guard] = []
+    for h, t in zip(heads.tolist(), ends.tolist(), strict=True):
+        g = guards[e_l[by_l[h]]]
+        for j in by_l[h + 1:t]:
+            g = g | guards[e_l[j]]
+        merged.append(g)
+    m_src, m_tgt = gs[heads], gt[heads]
+    if canonical:
+        if keys is not None:
+            m_size, m_mask = e_size[by][heads], e_mask[by][heads]
+        else:
+            lk = [space.letter_key(g) for g in merged]
+            if any(-k[1] >= _MASK_LIMIT for k in lk):
+                return _python_order(merged, m_src, m_tgt, lk, block[initial], n_blocks,
+                                     rep)
+            m_size = np.fromiter((k[0] for k in lk), np.int64, len(lk))
+            m_mask = np.fromiter((-k[1] for k in lk), np.int64, len(lk))
+        row_order = np.lexsort((-m_mask, m_size, m_src))
+    else:
+        first_edge = np.minimum.reduceat(by, heads)
+        row_order = np.lexsort((first_edge, m_src))
+    m_src, m_tgt = m_src[row_order], m_tgt[row_order]
+    merged = [merged[i] for i in row_order.tolist()]
+    row_start = np.searchsorted(m_src, np.arange(n_blocks + 1))
+    new_id = np.full(n_blocks, -1, dtype=np.int64)
+    root = int(block[initial])
+    new_id[root] = 0
+    order = [np.array([root], dtype=np.int64)]
+    frontier = order[0]
+    count = 1
+    while len(frontier):
+        idx, _ = _ranges(row_start[frontier], row_start[frontier + 1] - row_start[frontier])
+        seen_t = m_tgt[idx]
+        fresh = seen_t[new_id[seen_t] < 0]
+        if not len(fresh):
+            break
+        uniq, first_at = np.unique(fresh, return_index=True)
+        frontier = uniq[np.argsort(first_at, kind="stable")]
+        new_id[frontier] = np.arange(count, count + len(frontier))
+        count += len(frontier)
+        order.append(frontier)
+    blocks_in_order = np.concatenate(order)
+    tgt_new = new_id[m_tgt].tolist()
+    rs = row_start.tolist()
+    out = []
+    for b in blocks_in_order.tolist():
+        lo, hi = rs[b], rs[b + 1]
+        out.append(tuple(zip(tgt_new[lo:hi], merged[lo:hi], strict=True)))
+    return out, rep[blocks_in_order]
+
+
+def _python_order(merged: list[Guard], m_src: np.ndarray, m_tgt: np.ndarray,
+                  lk: list[tuple[int, int]], root: int, n_blocks: int, rep: np.ndarray
+                  ) -> tuple[list[tuple[tuple[int, Guard], ...]], np.ndarray]:
+    """The canonical BFS numbering with letter keys that outgrow int64."""
+    rows: list[list[tuple[tuple[int, int], int, Guard]]] = [[] for _ in range(n_blocks)]
+    for s, t, k, g in zip(m_src.tolist(), m_tgt.tolist(), lk, merged, strict=True):
+        rows[s].append((k, t, g))
+    new_id = [-1] * n_blocks
+    new_id[root] = 0
+    order = [root]
+    out = []
+    head = 0
+    while head < len(order):
+        b = order[head]
+        head += 1
+        row = []
+        for _, t, g in sorted(rows[b], key=lambda item: item[0]):
+            if new_id[t] < 0:
+                new_id[t] = len(order)
+                order.append(t)
+            row.append((new_id[t], g))
+        out.append(tuple(row))
+    return out, rep[np.asarray(order, dtype=np.int64)]
