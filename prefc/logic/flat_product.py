@@ -12,6 +12,7 @@ turned into per-state edge tuples.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from itertools import compress, pairwise
 
 import numpy as np
 
@@ -152,7 +153,7 @@ def flat_product(a_edges: Sequence, a_initial: int, b_edges: Sequence, b_initial
             new_codes = np.zeros(0, dtype=np.int64)
         parts_src.append(fid[powner[on]])
         parts_tgt.append(ids)
-        guards.extend(g for g, s in zip(pg, sunk_b.tolist(), strict=True) if not s)
+        guards.extend(compress(pg, on.tolist()) if len(sunk_owner) else pg)
         if keys_a is not None and keys_b is not None:
             parts_size.append(p_size[on])
             parts_mask.append(p_mask[on])
@@ -208,39 +209,49 @@ def flat_minimal(n: int, src: np.ndarray, tgt: np.ndarray, guards: list[Guard],
     rep[present] = first
     e = np.flatnonzero(rep[block[src]] == src)  # the edges of the representatives
     g_src, g_tgt = block[src[e]], block[tgt[e]]
+    pair_code = g_src * n_blocks + g_tgt
     if keys is not None:
         e_size, e_mask = keys[0][e], keys[1][e]
-        by = np.lexsort((-e_mask, e_size, g_tgt, g_src))  # in a group, the least key first
+        by = np.lexsort((-e_mask, e_size, pair_code))  # in a group, the least key first
     else:
-        by = np.lexsort((g_tgt, g_src))
-    gs, gt = g_src[by], g_tgt[by]
-    heads = np.flatnonzero(np.r_[True, (gs[1:] != gs[:-1]) | (gt[1:] != gt[:-1])])
-    ends = np.r_[heads[1:], len(by)]
-    by_l = by.tolist()
-    e_l = e.tolist()
-    merged: list[Guard] = []
-    for h, t in zip(heads.tolist(), ends.tolist(), strict=True):
-        g = guards[e_l[by_l[h]]]
-        for j in by_l[h + 1:t]:
-            g = g | guards[e_l[j]]
-        merged.append(g)
+        by = np.argsort(pair_code, kind="stable")
+    gs, gt, code_by = g_src[by], g_tgt[by], pair_code[by]
+    change = np.empty(len(by), dtype=bool)
+    change[:1] = True
+    np.not_equal(code_by[1:], code_by[:-1], out=change[1:])
+    heads = np.flatnonzero(change)
+    ends = np.append(heads[1:], len(by))
+    edge_by = e[by]
+    m_gid = edge_by[heads]  # guard of each merged edge: an index into pool
+    pool = guards
+    multi = np.flatnonzero(ends - heads > 1)
+    if len(multi):
+        pool = list(guards)
+        edge_l = edge_by.tolist()
+        for k in multi.tolist():  # unions only where edges merge
+            h, t = int(heads[k]), int(ends[k])
+            g = pool[edge_l[h]]
+            for j in edge_l[h + 1:t]:
+                g = g | pool[j]
+            m_gid[k] = len(pool)
+            pool.append(g)
     m_src, m_tgt = gs[heads], gt[heads]
     if canonical:
         if keys is not None:
             m_size, m_mask = e_size[by][heads], e_mask[by][heads]
         else:
-            lk = [space.letter_key(g) for g in merged]
+            lk = [space.letter_key(pool[i]) for i in m_gid.tolist()]
             if any(-k[1] >= _MASK_LIMIT for k in lk):
+                merged = [pool[i] for i in m_gid.tolist()]
                 return _python_order(merged, m_src, m_tgt, lk, block[initial], n_blocks,
                                      rep)
             m_size = np.fromiter((k[0] for k in lk), np.int64, len(lk))
             m_mask = np.fromiter((-k[1] for k in lk), np.int64, len(lk))
-        row_order = np.lexsort((-m_mask, m_size, m_src))
+        row_order = np.lexsort((-m_mask, m_src * 64 + m_size))  # sizes: at most 63 names
     else:
         first_edge = np.minimum.reduceat(by, heads)
         row_order = np.lexsort((first_edge, m_src))
-    m_src, m_tgt = m_src[row_order], m_tgt[row_order]
-    merged = [merged[i] for i in row_order.tolist()]
+    m_src, m_tgt, m_gid = m_src[row_order], m_tgt[row_order], m_gid[row_order]
     row_start = np.searchsorted(m_src, np.arange(n_blocks + 1))
     new_id = np.full(n_blocks, -1, dtype=np.int64)
     root = int(block[initial])
@@ -260,12 +271,12 @@ def flat_minimal(n: int, src: np.ndarray, tgt: np.ndarray, guards: list[Guard],
         count += len(frontier)
         order.append(frontier)
     blocks_in_order = np.concatenate(order)
-    tgt_new = new_id[m_tgt].tolist()
-    rs = row_start.tolist()
-    out = []
-    for b in blocks_in_order.tolist():
-        lo, hi = rs[b], rs[b + 1]
-        out.append(tuple(zip(tgt_new[lo:hi], merged[lo:hi], strict=True)))
+    row_len = row_start[blocks_in_order + 1] - row_start[blocks_in_order]
+    at, _ = _ranges(row_start[blocks_in_order], row_len)
+    pairs = list(zip(new_id[m_tgt[at]].tolist(), [pool[i] for i in m_gid[at].tolist()],
+                     strict=True))
+    bounds = np.r_[0, np.cumsum(row_len)].tolist()
+    out = [tuple(pairs[lo:hi]) for lo, hi in pairwise(bounds)]
     return out, rep[blocks_in_order]
 
 

@@ -35,7 +35,7 @@ class FlatEdges:
         self.src = np.repeat(np.arange(self.n, dtype=np.int64), sizes)
         self.tgt = np.fromiter((t for e in edges for t, _ in e), np.int64, total)
         self.guards = [g for e in edges for _, g in e]
-        self.keys = np.fromiter((int(g) for g in self.guards), np.int64, total)
+        self.keys = np.fromiter(map(int, self.guards), np.int64, total)
         self.true: Guard = space.true
         self.false: Guard = space.false
 
@@ -45,7 +45,7 @@ class FlatEdges:
         """Edges given as arrays already (``src`` non-decreasing)."""
         flat = cls([], space)
         flat.n, flat.src, flat.tgt, flat.guards = n, src, tgt, guards
-        flat.keys = np.fromiter((int(g) for g in guards), np.int64, len(guards))
+        flat.keys = np.fromiter(map(int, guards), np.int64, len(guards))
         return flat
 
 
@@ -68,31 +68,34 @@ def exact_blocks(flat: FlatEdges, block: np.ndarray) -> np.ndarray:
     by pair, so a collision costs time, never a wrong merge. The unions are kept from round
     to round: only those into a block that split are new, and of the parts one state sees
     of a split block, the largest is the old union minus the others (Hopcroft's trick),
-    so a round pays guard operations only for edges into the smaller parts."""
+    so a round pays guard operations only for edges into the smaller parts. Guards are
+    handled as indices into a pool (the edges' guards, then every union made), so that
+    everything but the unions themselves is numpy."""
     src, tgt, n = flat.src, flat.tgt, flat.n
     count = int(block.max()) + 1 if n else 0
     width = n + 1  # pairs (state, block) encoded as state * width + block
+    pool = _Pool(flat)
     # round 0: one block of all states, into which every state's union is true
     prev_code = np.arange(n, dtype=np.int64) * width
-    prev_guards: list[Guard] = [flat.true] * n
-    prev_keys = np.full(n, int(flat.true), dtype=np.int64)
+    prev_gid = np.full(n, pool.add(flat.true), dtype=np.int64)
     parent = np.zeros(count, dtype=np.int64)
     split = np.ones(1, dtype=bool)
     while count < n:
         to_block = block[tgt]
-        order = np.lexsort((to_block, src))
-        s_src, s_blk = src[order], to_block[order]
-        first = np.ones(len(order), dtype=bool)
-        first[1:] = (s_src[1:] != s_src[:-1]) | (s_blk[1:] != s_blk[:-1])
+        code = src * count + to_block
+        order = np.argsort(code, kind="stable")
+        s_src, s_blk, s_code = src[order], to_block[order], code[order]
+        first = np.empty(len(order), dtype=bool)
+        first[:1] = True
+        np.not_equal(s_code[1:], s_code[:-1], out=first[1:])
         starts = np.flatnonzero(first)
-        ends = np.r_[starts[1:], len(order)]
+        ends = np.append(starts[1:], len(order))
         p_src, p_blk = s_src[starts], s_blk[starts]
         old = parent[p_blk]
         at_prev = np.searchsorted(prev_code, p_src * width + old)
-        p_key = prev_keys[at_prev]
-        p_guards = [prev_guards[i] for i in at_prev.tolist()]
-        _split_unions(flat, order, starts, ends, p_src, old, split[old], at_prev,
-                      prev_guards, p_guards, p_key)
+        p_gid = prev_gid[at_prev]
+        _split_unions(pool, order, starts, ends, p_src, old, split[old], p_gid)
+        p_key = pool.keys_of(p_gid)
         state_start = np.flatnonzero(np.r_[True, p_src[1:] != p_src[:-1]])
         n_pairs = np.diff(np.r_[state_start, len(p_src)])
         with np.errstate(over="ignore"):
@@ -106,18 +109,36 @@ def exact_blocks(flat: FlatEdges, block: np.ndarray) -> np.ndarray:
         parent[new] = block
         split = np.bincount(parent, minlength=count) > 1
         block, count = new, new_count
-        prev_code, prev_guards, prev_keys = p_src * width + p_blk, p_guards, p_key
+        prev_code, prev_gid = p_src * width + p_blk, p_gid
     return block
 
 
-def _split_unions(flat: FlatEdges, order: np.ndarray, starts: np.ndarray, ends: np.ndarray,
-                  p_src: np.ndarray, old: np.ndarray, split: np.ndarray,
-                  at_prev: np.ndarray, prev_guards: list, p_guards: list,
-                  p_key: np.ndarray) -> None:
-    """Fill in the unions (``p_guards``, ``p_key``) of the pairs into parts of split blocks;
-    the others keep the previous round's. A family is the pairs of one state into the parts
-    of one old block: a lone pair keeps the old union; otherwise the largest is the old
-    union minus the rest where that is cheaper than its own union."""
+class _Pool:
+    """Guards by index: the edges' (0 ..), then each union made, with their node keys."""
+
+    def __init__(self, flat: FlatEdges) -> None:
+        self.guards = list(flat.guards)
+        self.edge_keys = flat.keys
+        self.extra_keys: list[int] = []
+        self.false = flat.false
+
+    def add(self, g: Guard) -> int:
+        self.guards.append(g)
+        self.extra_keys.append(int(g))
+        return len(self.guards) - 1
+
+    def keys_of(self, gid: np.ndarray) -> np.ndarray:
+        table = np.concatenate([self.edge_keys, np.asarray(self.extra_keys, np.int64)])
+        return table[gid]
+
+
+def _split_unions(pool: _Pool, order: np.ndarray, starts: np.ndarray, ends: np.ndarray,
+                  p_src: np.ndarray, old: np.ndarray, split: np.ndarray, p_gid: np.ndarray
+                  ) -> None:
+    """Fill in the unions (``p_gid``) of the pairs into parts of split blocks; the others
+    keep the previous round's. A family is the pairs of one state into the parts of one
+    old block: a lone pair keeps the old union; otherwise the largest is the old union
+    minus the rest where that is cheaper than its own union."""
     todo = np.flatnonzero(split)
     if not len(todo):
         return
@@ -130,20 +151,18 @@ def _split_unions(flat: FlatEdges, order: np.ndarray, starts: np.ndarray, ends: 
     head, members = head[keep], members[keep]
     if not len(head):
         return
-    pos = np.repeat(head, members) + np.arange(int(members.sum())) - np.repeat(
-        np.r_[0, np.cumsum(members)[:-1]], members)
+    family_start = np.r_[0, np.cumsum(members)[:-1]]
+    pos = np.repeat(head - family_start, members) + np.arange(int(members.sum()))
     pairs = todo[pos]  # pairs of families of two or more, the largest first in each
     # the largest by subtraction where its own union would cost more guard operations
     subtract = sizes[todo[head]] - 1 > members + 1
     by_subtraction = np.zeros(len(pairs), dtype=bool)
-    by_subtraction[np.r_[0, np.cumsum(members)[:-1]][subtract]] = True
+    by_subtraction[family_start[subtract]] = True
+    old_gid = p_gid[pairs[family_start[subtract]]]  # before the family's unions change it
     direct = pairs[~by_subtraction]
     single = direct[sizes[direct] == 1]
-    edge_of_single = order[starts[single]]
-    p_key[single] = flat.keys[edge_of_single]
-    guards = flat.guards
-    for i, e in zip(single.tolist(), edge_of_single.tolist(), strict=True):
-        p_guards[i] = guards[e]
+    p_gid[single] = order[starts[single]]  # a lone edge: its own guard
+    guards = pool.guards
     order_l = order.tolist()
     starts_l, ends_l = starts.tolist(), ends.tolist()
     for i in direct[sizes[direct] > 1].tolist():
@@ -151,20 +170,14 @@ def _split_unions(flat: FlatEdges, order: np.ndarray, starts: np.ndarray, ends: 
         g = guards[idx[0]]
         for j in idx[1:]:
             g = g | guards[j]
-        _set(p_guards, p_key, i, g)
-    family_start = np.r_[0, np.cumsum(members)[:-1]]
-    for f in np.flatnonzero(subtract).tolist():
+        p_gid[i] = pool.add(g)
+    for f, before in zip(np.flatnonzero(subtract).tolist(), old_gid.tolist(), strict=True):
         lo = int(family_start[f])
-        rest = flat.false
+        rest = pool.false
         for i in pairs[lo + 1:lo + int(members[f])].tolist():
-            rest = rest | p_guards[i]
+            rest = rest | guards[p_gid[i]]
         largest = int(pairs[lo])
-        _set(p_guards, p_key, largest, prev_guards[int(at_prev[largest])] & ~rest)
-
-
-def _set(p_guards: list, p_key: np.ndarray, i: int, g: Guard) -> None:
-    p_guards[i] = g
-    p_key[i] = int(g)
+        p_gid[largest] = pool.add(guards[before] & ~rest)
 
 
 def _checked(cand: np.ndarray, block: np.ndarray, n_pairs: np.ndarray,
