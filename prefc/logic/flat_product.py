@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from itertools import compress, pairwise
+from operator import itemgetter
 
 import numpy as np
 
@@ -43,6 +44,43 @@ class Csr:
         return size, mask
 
 
+MAX_SHARED = 12  # shared atoms up to which pairs are filtered by their tables
+
+
+def shared_tables(guards: Sequence[Guard], names: Sequence[str], space: GuardSpace
+                  ) -> np.ndarray | None:
+    """Per guard, the values of the shared atoms ``names`` that some letter of it has, as a
+    bit table (row: uint64 words; bit k: the assignment whose i-th name is bit i of k):
+    two guards over otherwise disjoint atoms meet iff their tables do."""
+    if len(names) > MAX_SHARED:
+        return None
+    width = 1 << len(names)
+    full = (1 << width) - 1
+    column = {}
+    for i, a in enumerate(names):
+        column[a] = sum(1 << k for k in range(width) if k >> i & 1)
+    memo: dict[int, int] = {int(space.true): full, int(space.false): 0}
+
+    def table(u: Guard) -> int:
+        k = int(u)
+        got = memo.get(k)
+        if got is None:
+            name, low, high = space.branches(u)
+            lo, hi = table(low), table(high)
+            bits = column.get(name)
+            got = lo | hi if bits is None else (hi & bits) | (lo & ~bits & full)
+            memo[k] = got
+        return got
+
+    words = max(1, width // 64)
+    out = np.zeros((len(guards), words), dtype=np.uint64)
+    for row, g in enumerate(guards):
+        t = table(g)
+        for w in range(words):
+            out[row, w] = (t >> (64 * w)) & 0xFFFFFFFFFFFFFFFF
+    return out
+
+
 def _ranges(start: np.ndarray, count: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The concatenated ranges ``start[i] .. start[i] + count[i]`` and the owner ``i`` of
     each element."""
@@ -63,9 +101,13 @@ class FlatProduct:
 
 def flat_product(a_edges: Sequence, a_initial: int, b_edges: Sequence, b_initial: int,
                  stop_a: frozenset[int], stop_b: frozenset[int], space: GuardSpace,
-                 disjoint: bool, with_keys: bool) -> FlatProduct | None:
+                 a_atoms: Sequence[str], b_atoms: Sequence[str], with_keys: bool
+                 ) -> FlatProduct | None:
     """As ``prefc.logic.pair_product.pair_product``, on arrays; None where the pair index
-    would be too large."""
+    would be too large. Over shared atoms, only pairs of guards that agree on some values
+    of the shared atoms are conjoined (``shared_tables``): no conjunction is false."""
+    disjoint = set(a_atoms).isdisjoint(b_atoms)
+    with_keys = with_keys and disjoint
     na, nb = len(a_edges), len(b_edges)
     if na * nb > MAX_PAIRS:
         return None
@@ -80,6 +122,13 @@ def flat_product(a_edges: Sequence, a_initial: int, b_edges: Sequence, b_initial
     b_stop = np.zeros(nb, dtype=bool)
     b_stop[list(stop_b)] = True
     false = space.false
+    shared = None
+    if not disjoint:
+        names = sorted(set(a_atoms) & set(b_atoms))
+        table_a = shared_tables(A.guards, names, space)
+        table_b = shared_tables(B.guards, names, space) if table_a is not None else None
+        if table_a is not None and table_b is not None:
+            shared = (table_a, table_b)
     index = np.full(na * nb, -1, dtype=np.int64)
     code0 = a_initial * nb + b_initial
     index[code0] = 0
@@ -99,46 +148,57 @@ def flat_product(a_edges: Sequence, a_initial: int, b_edges: Sequence, b_initial
         ib, k = _ranges(B.start[qb[own_on]], B.count[qb[own_on]])
         pa, powner = ia_on[k], own_on[k]
         ga, gb = A.guards, B.guards
-        pg = [ga[i] & gb[j] for i, j in zip(pa.tolist(), ib.tolist(), strict=True)]
-        if not disjoint:
-            live = np.fromiter((g != false for g in pg), bool, len(pg))
-            if not live.all():
-                pg = [g for g, ok in zip(pg, live.tolist(), strict=True) if ok]
-                pa, ib, powner = pa[live], ib[live], powner[live]
+        if shared is not None:  # only the pairs whose guards meet
+            live = (shared[0][pa] & shared[1][ib]).any(axis=1)
+            pa, ib, powner = pa[live], ib[live], powner[live]
         tb = B.tgt[ib]
         sunk_b = b_stop[tb]
+        n_front = len(frontier)
+        exhaustive = not disjoint and shared is None  # conjunctions may be false
+        if exhaustive:
+            by_complement = np.zeros(n_front, dtype=bool)
+        else:  # the sink's guard as the complement of the others where that is cheaper
+            n_as = np.bincount(own[sunk_a], minlength=n_front)
+            n_bs = np.bincount(powner[sunk_b], minlength=n_front)
+            n_stay = np.bincount(powner[~sunk_b], minlength=n_front)
+            by_complement = (n_as + n_bs > 0) & (n_as + 2 * n_bs > n_stay)
+        conj = ~sunk_b | ~by_complement[powner]
+        at = np.flatnonzero(conj)
+        pg = [ga[i] & gb[j] for i, j in zip(pa[at].tolist(), ib[at].tolist(), strict=True)]
+        if exhaustive:
+            live = np.fromiter((g != false for g in pg), bool, len(pg))
+            if not live.all():
+                pg = list(compress(pg, live.tolist()))
+                pa, ib, powner, tb, sunk_b = (x[live] for x in (pa, ib, powner, tb, sunk_b))
+            conj = np.ones(len(pa), dtype=bool)
         if keys_a is not None and keys_b is not None:
             p_size = keys_a[0][pa] + keys_b[0][ib]
             p_mask = keys_a[1][pa] | keys_b[1][ib]
+        on = ~sunk_b
+        stay_in_pg = on[conj]  # which conjunctions are of pairs that stay
         # into the sink: a-edges into a deciding state, pairs whose b-edge enters one
-        sunk_owner = np.r_[own[sunk_a], powner[sunk_b]]
+        sunk_owner = np.concatenate([own[sunk_a], powner[sunk_b]])
         if len(sunk_owner):
-            sunk_guards = [ga[i] for i in ia[sunk_a].tolist()] + [
-                g for g, s in zip(pg, sunk_b.tolist(), strict=True) if s]
             if sink < 0:
                 sink = n_known
                 n_known += 1
-            order = np.argsort(sunk_owner, kind="stable")
-            so = sunk_owner[order]
-            heads = np.flatnonzero(np.r_[True, so[1:] != so[:-1]])
-            ends = np.r_[heads[1:], len(so)]
-            order_l = order.tolist()
-            for h, e in zip(heads.tolist(), ends.tolist(), strict=True):
-                g = sunk_guards[order_l[h]]
-                for j in order_l[h + 1:e]:
-                    g = g | sunk_guards[j]
-                guards.append(g)
-            parts_src.append(fid[so[heads]])
-            parts_tgt.append(np.full(len(heads), sink, dtype=np.int64))
+            owners, unions = _sink_unions(
+                own[sunk_a], [ga[i] for i in ia[sunk_a].tolist()],
+                powner[sunk_b & conj], list(compress(pg, (~stay_in_pg).tolist())),
+                powner[on], pg, stay_in_pg, sunk_owner, by_complement, space)
+            guards.extend(unions)
+            parts_src.append(fid[owners])
+            parts_tgt.append(np.full(len(owners), sink, dtype=np.int64))
             if keys_a is not None and keys_b is not None:
-                s_size = np.r_[keys_a[0][ia[sunk_a]], p_size[sunk_b]][order]
-                s_mask = np.r_[keys_a[1][ia[sunk_a]], p_mask[sunk_b]][order]
+                order = np.argsort(sunk_owner, kind="stable")
+                so = sunk_owner[order]
+                s_size = np.concatenate([keys_a[0][ia[sunk_a]], p_size[sunk_b]])[order]
+                s_mask = np.concatenate([keys_a[1][ia[sunk_a]], p_mask[sunk_b]])[order]
                 # the least key per owner: size up, then mask down
                 by = np.lexsort((-s_mask, s_size, so))
                 first = by[np.flatnonzero(np.r_[True, so[by][1:] != so[by][:-1]])]
                 parts_size.append(s_size[first])
                 parts_mask.append(s_mask[first])
-        on = ~sunk_b
         codes = A.tgt[pa[on]] * nb + tb[on]
         ids = index[codes]
         fresh = ids < 0
@@ -153,7 +213,7 @@ def flat_product(a_edges: Sequence, a_initial: int, b_edges: Sequence, b_initial
             new_codes = np.zeros(0, dtype=np.int64)
         parts_src.append(fid[powner[on]])
         parts_tgt.append(ids)
-        guards.extend(compress(pg, on.tolist()) if len(sunk_owner) else pg)
+        guards.extend(compress(pg, stay_in_pg.tolist()) if len(sunk_owner) else pg)
         if keys_a is not None and keys_b is not None:
             parts_size.append(p_size[on])
             parts_mask.append(p_mask[on])
@@ -179,6 +239,35 @@ def flat_product(a_edges: Sequence, a_initial: int, b_edges: Sequence, b_initial
     if keys is not None:
         keys = (keys[0][order], keys[1][order])
     return FlatProduct(comp, src[order], tgt[order], guards, keys)
+
+
+def _sink_unions(own_as: np.ndarray, g_as: list[Guard], own_bs: np.ndarray, g_bs: list[Guard],
+                 own_stay: np.ndarray, pg: list[Guard], stay_in_pg: np.ndarray,
+                 sunk_owner: np.ndarray, by_complement: np.ndarray, space: GuardSpace
+                 ) -> tuple[np.ndarray, list[Guard]]:
+    """Per frontier state with letters into the sink (ascending): the union of its guards
+    into it, either of those parts (``g_as``: a-edges into a deciding state, ``g_bs``:
+    conjoined pairs whose b-edge enters one) or, ``by_complement``, as the complement of the
+    union of the pairs that stay (``pg`` where ``stay_in_pg``, owned by ``own_stay``)."""
+    owners = np.unique(sunk_owner)
+    parts: dict[int, list[Guard]] = {o: [] for o in owners.tolist()}
+    flip = by_complement.tolist()
+    for o, g in zip(own_as.tolist(), g_as, strict=True):
+        if not flip[o]:
+            parts[o].append(g)
+    for o, g in zip(own_bs.tolist(), g_bs, strict=True):
+        parts[o].append(g)
+    stay_guards = compress(pg, stay_in_pg.tolist())
+    for o, g in zip(own_stay.tolist(), stay_guards, strict=True):
+        if flip[o]:
+            parts[o].append(g)
+    unions = []
+    for o in owners.tolist():
+        u = space.false
+        for g in parts[o]:
+            u = u | g
+        unions.append(~u if flip[o] else u)
+    return owners, unions
 
 
 def with_fresh_initial(p: FlatProduct) -> tuple[np.ndarray, np.ndarray, list[Guard],
@@ -210,11 +299,7 @@ def flat_minimal(n: int, src: np.ndarray, tgt: np.ndarray, guards: list[Guard],
     e = np.flatnonzero(rep[block[src]] == src)  # the edges of the representatives
     g_src, g_tgt = block[src[e]], block[tgt[e]]
     pair_code = g_src * n_blocks + g_tgt
-    if keys is not None:
-        e_size, e_mask = keys[0][e], keys[1][e]
-        by = np.lexsort((-e_mask, e_size, pair_code))  # in a group, the least key first
-    else:
-        by = np.argsort(pair_code, kind="stable")
+    by = np.argsort(pair_code, kind="stable")
     gs, gt, code_by = g_src[by], g_tgt[by], pair_code[by]
     change = np.empty(len(by), dtype=bool)
     change[:1] = True
@@ -237,8 +322,11 @@ def flat_minimal(n: int, src: np.ndarray, tgt: np.ndarray, guards: list[Guard],
             pool.append(g)
     m_src, m_tgt = gs[heads], gt[heads]
     if canonical:
-        if keys is not None:
-            m_size, m_mask = e_size[by][heads], e_mask[by][heads]
+        if keys is not None:  # a union's key: the least of its parts'
+            size_by, mask_by = keys[0][edge_by], keys[1][edge_by]
+            m_size = np.minimum.reduceat(size_by, heads)
+            least = size_by == np.repeat(m_size, ends - heads)
+            m_mask = np.maximum.reduceat(np.where(least, mask_by, -1), heads)
         else:
             lk = [space.letter_key(pool[i]) for i in m_gid.tolist()]
             if any(-k[1] >= _MASK_LIMIT for k in lk):
@@ -273,8 +361,9 @@ def flat_minimal(n: int, src: np.ndarray, tgt: np.ndarray, guards: list[Guard],
     blocks_in_order = np.concatenate(order)
     row_len = row_start[blocks_in_order + 1] - row_start[blocks_in_order]
     at, _ = _ranges(row_start[blocks_in_order], row_len)
-    pairs = list(zip(new_id[m_tgt[at]].tolist(), [pool[i] for i in m_gid[at].tolist()],
-                     strict=True))
+    at_gid = m_gid[at].tolist()
+    out_guards = itemgetter(*at_gid)(pool) if len(at_gid) > 1 else [pool[i] for i in at_gid]
+    pairs = list(zip(new_id[m_tgt[at]].tolist(), out_guards, strict=True))
     bounds = np.r_[0, np.cumsum(row_len)].tolist()
     out = [tuple(pairs[lo:hi]) for lo, hi in pairwise(bounds)]
     return out, rep[blocks_in_order]

@@ -131,6 +131,10 @@ class GuardSpace:
         """The node id: equal guards have equal keys (while referenced)."""
         return int(g)
 
+    def branches(self, g: Guard) -> tuple[str, Guard, Guard]:
+        """(variable, low cofactor, high cofactor) of a non-constant guard."""
+        return self._branches(g)
+
     def _branches(self, g: Guard) -> tuple[str, Guard, Guard]:
         """(variable, low cofactor, high cofactor) of a non-constant guard."""
         low, high = g.low, g.high

@@ -393,7 +393,7 @@ def combine(dfas: Sequence[SymbolicDFA], op: Callable[[np.ndarray], np.ndarray],
                           else (frozenset(), frozenset()))
         disjoint = set(a.atoms).isdisjoint(b.atoms)
         if a.n_edges * b.n_edges >= FLAT_FROM:
-            got = _flat_combine(a, b, op, stop_a, stop_b, disjoint, canonical)
+            got = _flat_combine(a, b, op, stop_a, stop_b, canonical)
             if got is not None:
                 return got
         comps, edges, letter_keys = pair_product(
@@ -415,11 +415,11 @@ def combine(dfas: Sequence[SymbolicDFA], op: Callable[[np.ndarray], np.ndarray],
 
 
 def _flat_combine(a: SymbolicDFA, b: SymbolicDFA, op: Callable[[np.ndarray], np.ndarray],
-                  stop_a: frozenset[int], stop_b: frozenset[int], disjoint: bool,
-                  canonical: bool) -> SymbolicDFA | None:
+                  stop_a: frozenset[int], stop_b: frozenset[int], canonical: bool
+                  ) -> SymbolicDFA | None:
     """``combine`` of two large DFAs on edge arrays (``prefc.logic.flat_product``)."""
     p = flat_product(a.edges, a.initial, b.edges, b.initial, stop_a, stop_b, a.space,
-                     disjoint, with_keys=canonical and disjoint)
+                     a.atoms, b.atoms, with_keys=canonical)
     if p is None:
         return None
     acc_cols = np.stack([a.accepting[p.comps[:, 0]], b.accepting[p.comps[:, 1]]], axis=1)
