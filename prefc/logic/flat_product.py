@@ -36,7 +36,7 @@ class Csr:
 
     def letter_keys(self, space: GuardSpace) -> tuple[np.ndarray, np.ndarray] | None:
         """(size, mask) of every edge's least letter, None if a mask outgrows int64."""
-        keys = [space.letter_key(g) for g in self.guards]
+        keys = space.letter_keys(self.guards)
         if any(-k[1] >= _MASK_LIMIT for k in keys):
             return None
         size = np.fromiter((k[0] for k in keys), np.int64, len(keys))
@@ -328,7 +328,7 @@ def flat_minimal(n: int, src: np.ndarray, tgt: np.ndarray, guards: list[Guard],
             least = size_by == np.repeat(m_size, ends - heads)
             m_mask = np.maximum.reduceat(np.where(least, mask_by, -1), heads)
         else:
-            lk = [space.letter_key(pool[i]) for i in m_gid.tolist()]
+            lk = space.letter_keys(pool[i] for i in m_gid.tolist())
             if any(-k[1] >= _MASK_LIMIT for k in lk):
                 merged = [pool[i] for i in m_gid.tolist()]
                 return _python_order(merged, m_src, m_tgt, lk, block[initial], n_blocks,

@@ -159,6 +159,20 @@ class GuardSpace:
         assert got is not None, "letter_key of the false guard"
         return (got[0], -got[1])
 
+    def letter_keys(self, guards: Iterable[Guard]) -> list[tuple[int, int]]:
+        """``letter_key`` of each guard (none false), in one pass over the memo."""
+        memo = self._min_letter
+        if self._bit is None or len(memo) > _MAX_MEMO:
+            self._rank_names()
+        bit = self._bit
+        assert bit is not None
+        out = []
+        for g in guards:
+            hit = memo.get(int(g))
+            got = hit[1] if hit is not None else self._least_node(g, memo, bit)
+            out.append((got[0], -got[1]))
+        return out
+
     def _least(self, g: Guard) -> tuple[int, int] | None:
         """(size, mask) of the least letter in ``g``, None for false; memoised per node
         across calls (the memo keeps its nodes referenced, so their keys stay theirs)."""
