@@ -2,7 +2,10 @@
 
 The reachable product is explored a BFS layer at a time with numpy (every pair of edges of
 the layer's states at once; pairs of states indexed in a dense table), so the only work per
-product edge left in Python is the conjunction of its two guards. Minimisation runs on the
+product edge left in Python is the conjunction of its two guards. Over shared atoms only
+pairs of guards that meet are conjoined (bit tables over the shared atoms decide it), and a
+state's guard into the deciding sink is the complement of its other guards' union wherever
+that costs fewer operations than conjoining the pairs into the sink. Minimisation runs on the
 same arrays (``prefc.logic.partition``), and so does the quotient, whose canonical order
 (a state's targets by the least letters of their guards, see ``prefc.logic.symbolic``)
 comes from the parts' letter keys when the atoms are disjoint. Only the minimal result is
