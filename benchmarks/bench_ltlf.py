@@ -70,7 +70,7 @@ def _timed(fn, timeout: float):
     start = time.perf_counter()
     try:
         out = fn()
-    except _Timeout:
+    except (_Timeout, MemoryError):  # over the time, or over a memory limit (ulimit -v)
         return None, None
     finally:
         signal.setitimer(signal.ITIMER_REAL, 0)
