@@ -59,3 +59,16 @@ def test_front_table_prints_enough_digits_to_tell_vertices_apart() -> None:
     fewer = {tuple(f"{x:.{d - 1}f}" for x in row) for row in close}
     assert d == 6 and len(shown) == 3 and len(fewer) == 2
     assert distinct_digits(np.array([[0.25, 0.5], [0.5, 0.25]])) == 4
+
+
+def test_the_3d_view_looks_at_the_front_face_on() -> None:
+    from prefc.cli.plot import facing_view
+
+    tri = [np.eye(3)]  # the plane x + y + z = 1
+    elev, azim = facing_view(tri, np.full((1, 3), 1 / np.sqrt(3)), np.ones(3))
+    assert elev == pytest.approx(np.degrees(np.arcsin(1 / np.sqrt(3))))
+    assert azim == pytest.approx(45)
+    # in a box whose z axis spans 10× less the plane stands steep: it is seen almost level
+    elev, azim = facing_view(tri, np.full((1, 3), 1 / np.sqrt(3)), np.array([1.0, 1.0, 0.1]))
+    assert elev < 5 and azim == pytest.approx(45)
+    assert facing_view([], np.zeros((0, 3)), np.ones(3)) == (30.0, -60.0)

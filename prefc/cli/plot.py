@@ -76,25 +76,41 @@ def slice_front(front: Front, c: float, axes: tuple[int, int] = (1, 2), fixed: i
     return upper_right_2d(np.asarray(pts))
 
 
-def _front_triangles(front: Front) -> list[np.ndarray]:
-    """Triangles of the 3-D front (first three objectives) whose corners are all vertices."""
+def front_triangles(front: Front) -> tuple[list[np.ndarray], np.ndarray]:
+    """Triangles of the 3-D front (first three objectives) whose corners are all vertices,
+    and their outward unit normals (t × 3)."""
     from scipy.spatial import ConvexHull, QhullError
 
     V = np.unique(front.values[:, :3], axis=0)
+    none = ([], np.zeros((0, 3)))
     if V.shape[0] < 3:
-        return []
+        return none
     lo = V.min(axis=0) - 1.0
     pts = corner_points(V, lo)
     try:
         hull = ConvexHull(pts)
     except QhullError:
-        return []
+        return none
     real = (pts > lo).all(axis=1)
-    tris = []
-    for simplex, eq in zip(hull.simplices, hull.equations, strict=True):
-        if real[simplex].all() and (eq[:3] >= -1e-9).all():
-            tris.append(pts[simplex])
-    return tris
+    keep = [t for t, (simplex, eq) in enumerate(zip(hull.simplices, hull.equations,
+                                                    strict=True))
+            if real[simplex].all() and (eq[:3] >= -1e-9).all()]
+    return [pts[hull.simplices[t]] for t in keep], hull.equations[keep, :3]
+
+
+def facing_view(triangles: list[np.ndarray], normals: np.ndarray,
+                ranges: np.ndarray) -> tuple[float, float]:
+    """Elevation and azimuth (degrees) of a 3-D view that looks at the front face on: along
+    the area-weighted mean of its normals in the axes' scaled box (a front that is a thin
+    sliver is otherwise often seen edge on)."""
+    if not triangles:
+        return 30.0, -60.0  # matplotlib's default
+    T = np.asarray(triangles)
+    area = np.linalg.norm(np.cross(T[:, 1] - T[:, 0], T[:, 2] - T[:, 0]), axis=1)
+    n = (area[:, None] * normals).sum(axis=0) * np.maximum(ranges, 1e-12)
+    n /= np.linalg.norm(n) or 1.0
+    return (math.degrees(math.asin(float(np.clip(n[2], -1.0, 1.0)))),
+            math.degrees(math.atan2(float(n[1]), float(n[0]))))
 
 
 def plot_front(front: Front, path: str | Path, names: list[str] | None = None, *,
@@ -127,7 +143,8 @@ def plot_front(front: Front, path: str | Path, names: list[str] | None = None, *
         panel += 1
         ax.scatter(V[:, i], V[:, j], s=8, alpha=0.5, label="vertices (deterministic)")
         b = upper_right_2d(V[:, [i, j]])
-        ax.plot(b[:, 0], b[:, 1], "-", color="C3", lw=1.2, label="front (projection)")
+        ax.plot(b[:, 0], b[:, 1], "-o", ms=2.5, color="C3", lw=1.2,
+                label="front (projection)")  # the markers show a front of one point
         ax.set_xlabel(names[i])
         ax.set_ylabel(names[j])
         ax.grid(alpha=0.3)
@@ -138,19 +155,23 @@ def plot_front(front: Front, path: str | Path, names: list[str] | None = None, *
 
         ax3 = fig.add_subplot(rows, cols, panel, projection="3d")
         panel += 1
-        tris = _front_triangles(front)
+        tris, normals = front_triangles(front)
         if tris:
             ax3.add_collection3d(Poly3DCollection(tris, alpha=0.35, facecolor="C0",
                                                   edgecolor="C0", linewidths=0.2))
         ax3.scatter(V[:, 0], V[:, 1], V[:, 2], s=4, color="C3")
+        spans = []
         for setter, col in ((ax3.set_xlim, 0), (ax3.set_ylim, 1), (ax3.set_zlim, 2)):
             lo, hi = float(V[:, col].min()), float(V[:, col].max())
             pad = max(1e-3, 0.05 * (hi - lo))
             setter(lo - pad, hi + pad)
+            spans.append(hi - lo + 2 * pad)
+        elev, azim = facing_view(tris, normals, np.array(spans))
+        ax3.view_init(elev=elev, azim=azim)
         ax3.set_xlabel(names[0])
         ax3.set_ylabel(names[1])
         ax3.set_zlabel(names[2])
-        ax3.set_title("front (3-D view)")
+        ax3.set_title("front (3-D view, face on)")
         c = float(slice_value) if slice_value is not None else 0.99 * float(V[:, 0].max())
         ax = fig.add_subplot(rows, cols, panel)
         s = slice_front(front, c)
