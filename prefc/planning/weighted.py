@@ -314,13 +314,15 @@ def refine_mask(W: np.ndarray, refine: str = "auto") -> np.ndarray:
 
 def _passes(product: ProductMDP, plan: Plan, R: np.ndarray, W: np.ndarray,
             cols_all: np.ndarray, refined: bool, chunk: int, done_before: int = 0,
-            workers: int | None = None):
+            workers: int | None = None, out: np.ndarray | None = None):
     """Bellman passes over the weight rows ``cols_all`` of W, ``chunk`` at a time on
     ``workers`` threads (the chunks are independent; the result does not depend on their
-    number): local actions (n_states × len(cols_all)), optimum and certificate ε per
-    column."""
+    number): local actions (n_states × len(cols_all), written into ``out`` when given),
+    optimum and certificate ε per column."""
     k = W.shape[1]
-    acts, optimum, eps = [], np.zeros(cols_all.size), np.full(cols_all.size, np.inf)
+    optimum, eps = np.zeros(cols_all.size), np.full(cols_all.size, np.inf)
+    if out is None:
+        out = np.empty((product.n_states, cols_all.size), dtype=act_dtype(plan))
     wsum = W.sum(axis=1)
     starts = list(range(0, cols_all.size, chunk))
 
@@ -336,10 +338,8 @@ def _passes(product: ProductMDP, plan: Plan, R: np.ndarray, W: np.ndarray,
             progress.report("weighted sums", done=done_before + start, of=W.shape[0])
             optimum[start:start + opt.size] = opt
             eps[start:start + opt.size] = e
-            acts.append(act)
-    act_all = (np.concatenate(acts, axis=1) if acts
-               else np.full((product.n_states, 0), -1, dtype=act_dtype(plan)))
-    return act_all, optimum, eps
+            out[:, start:start + opt.size] = act
+    return out, optimum, eps
 
 
 def _passes_value_first(product: ProductMDP, plan: Plan, R: np.ndarray, W: np.ndarray,
@@ -425,15 +425,18 @@ def solve(product: ProductMDP, objectives: list[frozenset[int]], weights: np.nda
     need = refine_mask(W, refine)
     ta = time.perf_counter()
     plain, lex = np.flatnonzero(~need), np.flatnonzero(need)
-    act_p, opt_p, eps_p = _passes(product, plan, R, W, plain, False, chunk, workers=workers)
-    act_l, opt_l, eps_l = _passes(product, plan, R, W, lex, True, chunk, plain.size, workers)
+    act_all = np.empty((product.n_states, W.shape[0]), dtype=act_dtype(plan))  # plain, lex
+    _, opt_p, eps_p = _passes(product, plan, R, W, plain, False, chunk, workers=workers,
+                              out=act_all[:, :plain.size])
+    _, opt_l, eps_l = _passes(product, plan, R, W, lex, True, chunk, plain.size, workers,
+                              out=act_all[:, plain.size:])
     order = np.concatenate([plain, lex])
     optimum, eps = np.empty(W.shape[0]), np.empty(W.shape[0])
     optimum[order] = np.concatenate([opt_p, opt_l])
     eps[order] = np.concatenate([eps_p, eps_l])
     stats["solve_s"] = time.perf_counter() - ta
-    return _assemble(product, plan, objectives, W, need, np.concatenate([act_p, act_l], axis=1),
-                    order, optimum, eps, stats, t0, workers)
+    return _assemble(product, plan, objectives, W, need, act_all, order, optimum, eps, stats,
+                     t0, workers)
 
 
 @dataclass
