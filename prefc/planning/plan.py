@@ -56,12 +56,71 @@ class Level:
         return Tu @ V if inv is None else (Tu @ V)[inv]
 
 
+_MIX = (np.uint64(0x9E3779B97F4A7C15), np.uint64(0xC2B2AE3D27D4EB4F),
+        np.uint64(0x165667B19E3779F9), np.uint64(0xFF51AFD7ED558CCD))
+
+
+def _scramble(x: np.ndarray) -> np.ndarray:
+    """A 64-bit finaliser (xor-shift-multiply), in place on a uint64 array."""
+    x ^= x >> np.uint64(33)
+    x *= _MIX[3]
+    x ^= x >> np.uint64(29)
+    return x
+
+
+def _row_hashes(T: sp.csr_matrix) -> np.ndarray:
+    """A 64-bit hash per row of its stored (column, value) entries, position by position."""
+    length = np.diff(T.indptr)
+    pos = np.arange(T.nnz, dtype=np.uint64)
+    pos -= np.repeat(T.indptr[:-1], length).astype(np.uint64)
+    with np.errstate(over="ignore"):
+        h = T.indices.astype(np.uint64) * _MIX[0]
+        h ^= T.data.astype(np.float64).view(np.uint64) * _MIX[1]
+        h ^= pos * _MIX[2]
+        del pos
+        _scramble(h)
+        sums = np.add.reduceat(np.append(h, np.uint64(0)), T.indptr[:-1])
+        sums[length == 0] = 0
+        sums ^= length.astype(np.uint64) * _MIX[2]
+        return _scramble(sums)
+
+
+def _same_as(T: sp.csr_matrix, rows: np.ndarray, reps: np.ndarray) -> bool:
+    """Whether each row in ``rows`` has exactly the stored entries of its ``reps`` row."""
+    length = np.diff(T.indptr)
+    if not np.array_equal(length[rows], length[reps]):
+        return False
+    n = length[rows]
+    offset = np.arange(int(n.sum())) - np.repeat(np.cumsum(n) - n, n)
+    mine = np.repeat(T.indptr[rows], n) + offset
+    theirs = np.repeat(T.indptr[reps], n) + offset
+    return bool(np.array_equal(T.indices[mine], T.indices[theirs])
+                and np.array_equal(T.data[mine], T.data[theirs]))
+
+
 def row_classes(T: sp.csr_matrix) -> np.ndarray:
     """A class id per row of a CSR matrix: rows with exactly equal stored entries (the same
-    columns and values, in the same order) share one."""
+    columns and values, in the same order) share one; ids are numbered by first row.
+
+    Rows are grouped by a 64-bit hash and every grouping is checked entry by entry, so a
+    collision costs a slower exact pass, never a wrong class (memory: a few words per
+    entry, not a record as wide as the longest row for every row)."""
+    if T.shape[0] == 0:
+        return np.zeros(0, dtype=np.int64)
+    _, first, inv = np.unique(_row_hashes(T), return_index=True, return_inverse=True)
+    inv = inv.reshape(-1)
+    reps = first[inv]
+    others = np.flatnonzero(reps != np.arange(T.shape[0]))
+    if _same_as(T, others, reps[others]):
+        return _numbered_by_first(first, inv)
+    return _exact_row_classes(T)
+
+
+def _exact_row_classes(T: sp.csr_matrix) -> np.ndarray:
+    """row_classes without hashing (for a hash collision): rows as fixed-width records,
+    sorted; ids numbered by first row."""
     length = np.diff(T.indptr)
-    width = int(length.max(initial=0))
-    # each row as a fixed-width record: its length, then (column, value bits) padded
+    width = max(1, int(length.max(initial=0)))  # (an all-empty matrix: one padding column)
     at = np.repeat(np.arange(T.shape[0]), length) * width + (
         np.arange(T.nnz) - np.repeat(T.indptr[:-1], length))
     cols = np.full(T.shape[0] * width, -1, dtype=np.int64)
@@ -70,13 +129,21 @@ def row_classes(T: sp.csr_matrix) -> np.ndarray:
     vals[at] = T.data.astype(np.float64).view(np.int64)
     rec = np.ascontiguousarray(np.hstack([length[:, None].astype(np.int64),
                                           cols.reshape(-1, width), vals.reshape(-1, width)]))
-    _, inv = np.unique(rec.view(np.dtype((np.void, rec.dtype.itemsize * rec.shape[1])))
-                       .ravel(), return_inverse=True)
-    return inv.reshape(-1).astype(np.int64)
+    _, first, inv = np.unique(rec.view(np.dtype((np.void, rec.dtype.itemsize * rec.shape[1])))
+                              .ravel(), return_index=True, return_inverse=True)
+    return _numbered_by_first(first, inv.reshape(-1))
 
 
-# Beyond this many entries, the records row_classes sorts (8 bytes × (2·width + 1) per row)
-# and the copy of the distinct rows cost more memory than sharing rows saves time.
+def _numbered_by_first(first: np.ndarray, inv: np.ndarray) -> np.ndarray:
+    """Class ids renumbered in the order of their first rows (``first``: each class's first
+    row, ``inv``: each row's class)."""
+    rank = np.empty(first.size, dtype=np.int64)
+    rank[np.argsort(first, kind="stable")] = np.arange(first.size)
+    return rank[inv]
+
+
+# Beyond this many entries, the copy of the distinct rows (and row_classes' few words per
+# entry) cost more memory than sharing rows saves time.
 ROW_CLASSES_MAX_NNZ = 2_000_000
 
 
