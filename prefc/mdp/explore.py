@@ -24,10 +24,10 @@ import scipy.sparse as sp
 
 from prefc.base import progress
 from prefc.base.diagnostics import Diagnostic, PrefcError, Reporter
+from prefc.mdp.codes import CodeIndex
 from prefc.mdp.expand import Expander
 from prefc.mdp.explicit import ExplicitMDP, exact_texts, letters_from_truth
 from prefc.mdp.graph_explore import (
-    CodeIndex,
     Explored,
     Fallback,
     GraphExplorer,
@@ -41,6 +41,7 @@ from prefc.spec.values import Env
 
 DENSE_INDEX_LIMIT = 1 << 24  # valuation spaces up to this size use a dense code -> id table
 ENTRIES_PER_CHUNK = 4_000_000
+FULL_SPACE_LIMIT = 1 << 20  # valuation spaces up to this size are expanded whole, at once
 
 
 class _Found(Exception):
@@ -186,7 +187,7 @@ def explore(model: SymbolicModel, max_states: int, *, levels: bool = False,
         try:
             ex0 = Expander(model, Reporter())
             res = GraphExplorer(model, ex0, max_states, _chunk(ex0), DENSE_INDEX_LIMIT,
-                                ENTRIES_PER_CHUNK).run()
+                                ENTRIES_PER_CHUNK, FULL_SPACE_LIMIT).run()
         except Fallback:
             res = None
         except TooManyStates as exc:

@@ -25,6 +25,7 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import breadth_first_order
 
 from prefc.base import progress
+from prefc.mdp.codes import CodeIndex, distinct, owners, ranges
 from prefc.mdp.expand import EXACT_VALUES_LIMIT, Expander
 from prefc.spec.model import SymbolicModel
 from prefc.spec.values import EvalError
@@ -45,6 +46,11 @@ SPEC_RETRY = 64
 # times fewer states than the entries per chunk over the most entries a state has had so far
 # (the bound multiplies every module's commands and branches: often far above what happens)
 BLOCK_MARGIN = 4
+# a valuation space up to ``full_space`` states is expanded whole once it is at most this
+# many states per batch expanded so far (a batch costs about as much as expanding that many
+# states: expanding the space then costs at most what the batches so far did)
+FULL_SPACE_BATCH = 512
+FULL_SPACE_SPLIT = 4096  # a block of the whole space with a diagnostic is split to this size
 
 
 class Fallback(Exception):
@@ -73,94 +79,6 @@ class Explored:
     den: int  # common denominator of the probabilities (0: not exact)
     n_dead: int
     dead_codes: list[int]  # the first three deadlocks (codes)
-
-
-class CodeIndex:
-    """State code -> id: a dense table for small valuation spaces, else a hash table with
-    linear probing, probed for a whole array of codes at once (at most half full)."""
-
-    def __init__(self, space: int, dense_limit: int):
-        self.dense = np.full(space, -1, dtype=np.int32) if space <= dense_limit else None
-        self.n = 0
-        self._alloc(1 << 12)
-
-    def _alloc(self, cap: int) -> None:
-        self.bits = cap.bit_length() - 1
-        self.keys = np.full(cap, -1, dtype=np.int64)
-        self.vals = np.zeros(cap, dtype=np.int64)
-
-    def _slot(self, codes: np.ndarray) -> np.ndarray:
-        h = codes.astype(np.uint64) * np.uint64(0x9E3779B97F4A7C15)  # Fibonacci hashing
-        return (h >> np.uint64(64 - self.bits)).astype(np.int64)
-
-    def lookup(self, codes: np.ndarray) -> np.ndarray:
-        if self.dense is not None:
-            return self.dense[codes].astype(np.int64)
-        out = np.full(codes.shape, -1, dtype=np.int64)
-        pending = np.arange(len(codes))
-        slot = self._slot(codes)
-        mask = len(self.keys) - 1
-        while len(pending):
-            found = self.keys[slot]
-            hit = found == codes[pending]
-            out[pending[hit]] = self.vals[slot[hit]]
-            more = ~hit & (found >= 0)
-            pending, slot = pending[more], (slot[more] + 1) & mask
-        return out
-
-    def add(self, codes: np.ndarray, ids: np.ndarray) -> None:
-        """Add new codes (distinct, not in the index yet)."""
-        if self.dense is not None:
-            self.dense[codes] = ids
-            return
-        if 2 * (self.n + len(codes)) > len(self.keys):
-            cap = len(self.keys)
-            while 2 * (self.n + len(codes)) > cap:
-                cap *= 2
-            old_keys, old_vals = self.keys, self.vals
-            used = old_keys >= 0
-            self._alloc(cap)
-            self.n = 0
-            self._insert(old_keys[used], old_vals[used])
-        self._insert(codes, ids)
-
-    def _insert(self, codes: np.ndarray, ids: np.ndarray) -> None:
-        mask = len(self.keys) - 1
-        slot = self._slot(codes)
-        self.n += len(codes)
-        while len(codes):
-            free = self.keys[slot] < 0
-            self.keys[slot[free]] = codes[free]  # of several codes for one slot, one wins
-            won = free & (self.keys[slot] == codes)
-            self.vals[slot[won]] = ids[won]
-            codes, ids, slot = codes[~won], ids[~won], (slot[~won] + 1) & mask
-
-
-def ranges(starts: np.ndarray, lengths: np.ndarray) -> np.ndarray:
-    """The concatenation of ``arange(s, s + n)`` for each (s, n)."""
-    keep = lengths > 0
-    s, n = starts[keep], lengths[keep]
-    if not len(n):
-        return np.empty(0, dtype=np.int64)
-    out = np.ones(int(n.sum()), dtype=np.int64)
-    out[0] = s[0]
-    out[(np.cumsum(n) - n)[1:]] = s[1:] - s[:-1] - n[:-1] + 1
-    return np.cumsum(out)
-
-
-def owners(lengths: np.ndarray) -> np.ndarray:
-    """``np.repeat(arange(len(lengths)), lengths)``, without np.repeat's cost per range."""
-    total = int(lengths.sum())
-    if not total:
-        return np.empty(0, dtype=np.int64)
-    ends = np.cumsum(lengths)[:-1]
-    return np.cumsum(np.bincount(ends[ends < total], minlength=total))
-
-
-def distinct(a: np.ndarray) -> np.ndarray:
-    """The sorted distinct values (np.unique's hash path is slow on many distinct ints)."""
-    s = np.sort(a)
-    return s[np.concatenate([[True], s[1:] != s[:-1]])] if len(s) else s
 
 
 def initial_code(model: SymbolicModel) -> int:
@@ -284,8 +202,9 @@ class GraphExplorer:
     """Discovers the reachable graph; :meth:`run` numbers it in BFS order."""
 
     def __init__(self, model: SymbolicModel, ex: Expander, max_states: int, chunk: int,
-                 dense_limit: int, chunk_entries: int = 0):
+                 dense_limit: int, chunk_entries: int = 0, full_space: int = 0):
         self.m, self.ex, self.max_states = model, ex, max_states
+        self.full_space = full_space  # valuation spaces up to this size are expanded whole
         self.space = state_space(model)
         self.chunk, self.chunk_entries = chunk, chunk_entries
         self.index = CodeIndex(self.space, dense_limit)
@@ -357,9 +276,15 @@ class GraphExplorer:
     def run(self) -> Explored:
         self.ids(np.array([initial_code(self.m)], dtype=np.int64))
         self._reach(np.array([0], dtype=np.int64))
+        n_batches = 0
         while self.frontier:
             progress.report("exploring the MDP", states=self.n_reached)
-            real = self._pop(max(self.chunk, self.chunk_entries // (BLOCK_MARGIN * self.peak)))
+            n_batches += 1
+            if self.space <= min(self.full_space, n_batches * FULL_SPACE_BATCH):
+                self.full_space = 0  # once
+                self._switch_to_space()
+                continue
+            real = self._pop(self._block())
             self.narrow = self.narrow + 1 if len(real) < SPEC_FRONTIER else 0
             worth = (self.slow >= SPEC_EVALUATED or self.hits_ok
                      or self.narrow % SPEC_RETRY == 0)
@@ -384,8 +309,24 @@ class GraphExplorer:
                 self.deltas = np.empty(0, dtype=np.int64)  # no more speculation
             self._expand(real, None)
             return
-        row_state, row_action, indptr, succ_codes, prob, dead = out
         n_real = len(real)
+        ent_state, succ, live = self._store(batch, out, record, n_real)
+        if n_real < SPEC_FRONTIER:
+            sample = np.flatnonzero(live)[:4096]
+            d = out[3][sample] - self.code[batch[ent_state[sample]]]
+            d = d[d != 0]
+            if len(d) and self.spec_failures < 3:
+                u, c = np.unique(d, return_counts=True)
+                self.deltas = u[np.argsort(-c, kind="stable")[:SPEC_DELTAS]]
+        if len(batch) > n_real:
+            self._add_round(batch[n_real:], ent_state - n_real, succ)
+        self._reach(succ[live & (ent_state < n_real)])
+
+    def _store(self, batch: np.ndarray, out: tuple, record: list, n_real: int
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Keep the expansion ``out`` of ``batch`` (its first ``n_real`` states reached);
+        returns each entry's state (position in ``batch``), successor id and liveness."""
+        row_state, row_action, indptr, succ_codes, prob, dead = out
         self.exactness.commit(record, batch, n_real)
         nnz = np.diff(indptr)
         live = succ_codes >= 0
@@ -403,16 +344,62 @@ class GraphExplorer:
         ent_state = row_state[owners(nnz)]
         if len(ent_state):
             self.peak = max(self.peak, int(np.bincount(ent_state).max()))
-        if n_real < SPEC_FRONTIER:
-            sample = np.flatnonzero(live)[:4096]
-            d = succ_codes[sample] - self.code[batch[ent_state[sample]]]
-            d = d[d != 0]
-            if len(d) and self.spec_failures < 3:
-                u, c = np.unique(d, return_counts=True)
-                self.deltas = u[np.argsort(-c, kind="stable")[:SPEC_DELTAS]]
-        if len(batch) > n_real:
-            self._add_round(batch[n_real:], ent_state - n_real, succ)
-        self._reach(succ[live & (ent_state < n_real)])
+        return ent_state, succ, live
+
+    def _block(self) -> int:
+        return max(self.chunk, self.chunk_entries // (BLOCK_MARGIN * self.peak))
+
+    # -- full-space expansion
+    def _switch_to_space(self) -> None:
+        """Expand all the rest of the valuation space and reach through it from the
+        frontier: the states left unexpanded (a diagnostic) stay in the frontier."""
+        waiting = np.concatenate(self.frontier)
+        self.frontier.clear()
+        self._expand_space()
+        exp = self.expanded[waiting]
+        if (~exp).any():
+            self.frontier.append(waiting[~exp])
+        self._reach(self._cascade(waiting[exp]))
+        if self.n_reached > self.max_states:
+            raise TooManyStates(self.n_reached)
+
+    def _expand_space(self) -> None:
+        """Expand every valuation not expanded yet, as one speculative round (a deep model
+        then costs no expansion per BFS level). A block meeting a diagnostic is split in
+        halves down to FULL_SPACE_SPLIT states and then left unexpanded: its states are
+        expanded as real ones if they are reached, so that only reachable problems count."""
+        self.ids(np.arange(self.space, dtype=np.int64))
+        self.speculated = True
+        step = FULL_SPACE_SPLIT
+        todo = np.flatnonzero(~self.expanded[: self.n_ids])
+        fresh = [todo[lo : lo + step] for lo in range(0, len(todo), step)][::-1]
+        split: list[np.ndarray] = []  # halves of blocks that met a diagnostic: not merged
+        kept: list[np.ndarray] = []
+        src: list[np.ndarray] = []
+        dst: list[np.ndarray] = []
+        n_kept = 0
+        while split or fresh:
+            if split:
+                block = split.pop()
+            else:
+                block = fresh.pop()
+                while fresh and len(block) + len(fresh[-1]) <= self._block():
+                    block = np.concatenate([block, fresh.pop()])
+            self.ex.record = record = []
+            out = self.ex.expand(self.code[block])
+            if self.ex.found:
+                self.ex.found = False
+                if len(block) > step:
+                    cut = (len(block) + 2 * step - 1) // (2 * step) * step
+                    split.extend([block[cut:], block[:cut]])
+                continue
+            ent_state, succ, _ = self._store(block, out, record, 0)
+            kept.append(block)
+            src.append(ent_state + n_kept)
+            dst.append(succ)
+            n_kept += len(block)
+        if kept:
+            self._add_round(np.concatenate(kept), np.concatenate(src), np.concatenate(dst))
 
     # -- speculation
     def _speculate(self, real: np.ndarray) -> np.ndarray | None:

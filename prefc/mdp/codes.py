@@ -1,0 +1,93 @@
+"""State codes: their index (code -> id) and the vectorised range helpers the explorers use."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+class CodeIndex:
+    """State code -> id: a dense table for small valuation spaces, else a hash table with
+    linear probing, probed for a whole array of codes at once (at most half full)."""
+
+    def __init__(self, space: int, dense_limit: int):
+        self.dense = np.full(space, -1, dtype=np.int32) if space <= dense_limit else None
+        self.n = 0
+        self._alloc(1 << 12)
+
+    def _alloc(self, cap: int) -> None:
+        self.bits = cap.bit_length() - 1
+        self.keys = np.full(cap, -1, dtype=np.int64)
+        self.vals = np.zeros(cap, dtype=np.int64)
+
+    def _slot(self, codes: np.ndarray) -> np.ndarray:
+        h = codes.astype(np.uint64) * np.uint64(0x9E3779B97F4A7C15)  # Fibonacci hashing
+        return (h >> np.uint64(64 - self.bits)).astype(np.int64)
+
+    def lookup(self, codes: np.ndarray) -> np.ndarray:
+        if self.dense is not None:
+            return self.dense[codes].astype(np.int64)
+        out = np.full(codes.shape, -1, dtype=np.int64)
+        pending = np.arange(len(codes))
+        slot = self._slot(codes)
+        mask = len(self.keys) - 1
+        while len(pending):
+            found = self.keys[slot]
+            hit = found == codes[pending]
+            out[pending[hit]] = self.vals[slot[hit]]
+            more = ~hit & (found >= 0)
+            pending, slot = pending[more], (slot[more] + 1) & mask
+        return out
+
+    def add(self, codes: np.ndarray, ids: np.ndarray) -> None:
+        """Add new codes (distinct, not in the index yet)."""
+        if self.dense is not None:
+            self.dense[codes] = ids
+            return
+        if 2 * (self.n + len(codes)) > len(self.keys):
+            cap = len(self.keys)
+            while 2 * (self.n + len(codes)) > cap:
+                cap *= 2
+            old_keys, old_vals = self.keys, self.vals
+            used = old_keys >= 0
+            self._alloc(cap)
+            self.n = 0
+            self._insert(old_keys[used], old_vals[used])
+        self._insert(codes, ids)
+
+    def _insert(self, codes: np.ndarray, ids: np.ndarray) -> None:
+        mask = len(self.keys) - 1
+        slot = self._slot(codes)
+        self.n += len(codes)
+        while len(codes):
+            free = self.keys[slot] < 0
+            self.keys[slot[free]] = codes[free]  # of several codes for one slot, one wins
+            won = free & (self.keys[slot] == codes)
+            self.vals[slot[won]] = ids[won]
+            codes, ids, slot = codes[~won], ids[~won], (slot[~won] + 1) & mask
+
+
+def ranges(starts: np.ndarray, lengths: np.ndarray) -> np.ndarray:
+    """The concatenation of ``arange(s, s + n)`` for each (s, n)."""
+    keep = lengths > 0
+    s, n = starts[keep], lengths[keep]
+    if not len(n):
+        return np.empty(0, dtype=np.int64)
+    out = np.ones(int(n.sum()), dtype=np.int64)
+    out[0] = s[0]
+    out[(np.cumsum(n) - n)[1:]] = s[1:] - s[:-1] - n[:-1] + 1
+    return np.cumsum(out)
+
+
+def owners(lengths: np.ndarray) -> np.ndarray:
+    """``np.repeat(arange(len(lengths)), lengths)``, without np.repeat's cost per range."""
+    total = int(lengths.sum())
+    if not total:
+        return np.empty(0, dtype=np.int64)
+    ends = np.cumsum(lengths)[:-1]
+    return np.cumsum(np.bincount(ends[ends < total], minlength=total))
+
+
+def distinct(a: np.ndarray) -> np.ndarray:
+    """The sorted distinct values (np.unique's hash path is slow on many distinct ints)."""
+    s = np.sort(a)
+    return s[np.concatenate([[True], s[1:] != s[:-1]])] if len(s) else s
