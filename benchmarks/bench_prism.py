@@ -29,6 +29,7 @@ sys.path.insert(0, str(ROOT / "tests"))
 
 from prism_util import prefc_counts, storm_program  # noqa: E402
 
+import prefc.mdp.explore as explore_module  # noqa: E402
 from prefc.base.diagnostics import Reporter  # noqa: E402
 from prefc.lang.loader import load_items, read_source  # noqa: E402
 from prefc.mdp.build import build_explicit_mdp  # noqa: E402
@@ -99,6 +100,9 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--qvbs", help="a checkout of ahartmanns/qcomp: add its large MDPs")
     ap.add_argument("--no-default", action="store_true", help="skip the vendored models")
+    ap.add_argument("--baseline", action="store_true",
+                    help="also time prefc without full-space expansion (the old explorer): "
+                    "the column old/new")
     args = ap.parse_args()
     models = [parse_arg(m) for m in args.models]
     if not args.no_default and not args.models:
@@ -107,9 +111,16 @@ def main() -> None:
         models += [(str(Path(args.qvbs) / "benchmarks" / "mdp" / f), d) for f, d in QVBS]
     print(load())
     print(f"{'model':<34} {'states':>9} {'choices':>9} {'transitions':>11} "
-          f"{'prefc s':>8} {'Storm s':>8} {'Storm/prefc':>11} {'CPU ratio':>9}")
+          f"{'prefc s':>8} {'Storm s':>8} {'Storm/prefc':>11} {'CPU ratio':>9}"
+          + (f" {'old s':>8} {'old/new':>7}" if args.baseline else ""))
     for path, defines in models:
         tp, cp, mdp = best(lambda p=path, d=defines: prefc_build(p, d), args.repeat)
+        extra = ""
+        if args.baseline:
+            limit, explore_module.FULL_SPACE_LIMIT = explore_module.FULL_SPACE_LIMIT, 0
+            to, _, _ = best(lambda p=path, d=defines: prefc_build(p, d), args.repeat)
+            explore_module.FULL_SPACE_LIMIT = limit
+            extra = f" {to:>8.3f} {to / tp:>7.2f}"
         try:
             ts, cs, sm = best(lambda p=path, d=defines: storm_build(p, d), args.repeat)
         except RuntimeError as exc:
@@ -122,7 +133,7 @@ def main() -> None:
         name = Path(path).name + (" " + ",".join(f"{k}={v}" for k, v in defines.items())
                                   if defines else "")
         print(f"{name[:34]:<34} {storm[0]:>9} {storm[1]:>9} {storm[2]:>11} "
-              f"{tp:>8.3f} {ts:>8.3f} {ts / tp:>11.2f} {cs / cp:>9.2f}", flush=True)
+              f"{tp:>8.3f} {ts:>8.3f} {ts / tp:>11.2f} {cs / cp:>9.2f}{extra}", flush=True)
     print("counts: prefc's states, choices and transitions equal Storm's on every row "
           "(the run stops at a mismatch)")
     print(load())
