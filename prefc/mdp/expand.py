@@ -133,24 +133,26 @@ class Expander:
     def decode(self, codes: np.ndarray, extra: int = 0) -> np.ndarray:
         """The valuations (one row per state) of the codes ``codes``, and ``extra`` more
         rows of -1 (s⊥)."""
-        n = len(codes)
-        out = np.full((n + extra, len(self.mult)), -1, dtype=np.int64) if extra else \
-            np.empty((n, len(self.mult)), dtype=np.int64)
-        if not len(self.mult):
-            return out
+        n, k = len(codes), len(self.mult)
+        # filled one variable at a time, as rows of the transpose (columns of a row-major
+        # array are strided: writing them costs several times more)
+        out_t = np.empty((k, n + extra), dtype=np.int64)
+        out_t[:, n:] = -1
+        if not k:
+            return np.ascontiguousarray(out_t.T)
         if self.space <= FLOAT_EXACT:  # float division is exact here, and much faster
             q, qq, rest = codes.astype(np.float64), np.empty(n), np.empty(n)
-            for i in range(len(self.mult) - 1, -1, -1):
+            for i in range(k - 1, -1, -1):
                 r = self.radix_f[i]
                 np.floor(np.divide(q, r, out=qq), out=qq)
-                out[:n, i] = np.subtract(q, np.multiply(qq, r, out=rest), out=rest)
+                out_t[i, :n] = np.subtract(q, np.multiply(qq, r, out=rest), out=rest)
                 q, qq = qq, q
         else:
             q = codes
-            for i in range(len(self.mult) - 1, -1, -1):
-                q, out[:n, i] = np.divmod(q, self.radix[i])
-        out[:n] += self.lo[None, :]
-        return out
+            for i in range(k - 1, -1, -1):
+                q, out_t[i, :n] = np.divmod(q, self.radix[i])
+        out_t[:, :n] += self.lo[:, None]
+        return np.ascontiguousarray(out_t.T)
 
     def decode_one(self, codes: np.ndarray, name: str) -> np.ndarray:
         """The column of variable ``name`` of the states ``codes``."""

@@ -240,15 +240,17 @@ class GraphExplorer:
         ids = self.index.lookup(codes)
         new = ids < 0
         if new.any():  # numbered in the order of their first occurrence
-            u, first = np.unique(codes[new], return_index=True)
-            u = u[np.argsort(first, kind="stable")]
+            u, first, inverse = np.unique(codes[new], return_index=True, return_inverse=True)
+            order = np.argsort(first, kind="stable")
+            rank = np.empty(len(u), dtype=np.int64)
+            rank[order] = np.arange(len(u))
             n0 = self.n_ids
             self._grow(n0 + len(u))
             fresh = np.arange(n0, n0 + len(u), dtype=np.int64)
-            self.code[fresh] = u
-            self.index.add(u, fresh)
+            self.code[fresh] = u[order]
+            self.index.add(u[order], fresh)
             self.n_ids += len(u)
-            ids[new] = self.index.lookup(codes[new])
+            ids[new] = n0 + rank[inverse.reshape(-1)]
         return ids
 
     def _grow(self, n: int) -> None:
