@@ -121,3 +121,30 @@ def test_a_deep_model_switches_to_the_whole_space_after_few_batches(monkeypatch)
     graph = build(DEEP, check_termination=False)
     assert len(calls) <= 3001 // graph_module.FULL_SPACE_BATCH + 2
     assert_same(graph, reference(monkeypatch, lambda: build(DEEP, check_termination=False)))
+
+
+@pytest.mark.parametrize(("name", "defines"), [
+    ("coin2.nm", {"K": "4"}), ("csma2_2.nm", {}), ("mutual3.nm", {}), ("leader3.nm", {}),
+    ("zeroconf.nm", {"reset": "true", "N": "20", "K": "2", "err": "0"}),
+])
+def test_settled_probabilities_keep_the_level_explorers_mdp(name, defines, monkeypatch) -> None:
+    """Without full-space expansion: commands whose constant probabilities are known used
+    on a reachable state stop being recorded (Expander.settled), with the same MDP and the
+    same exact probabilities as the level explorer."""
+    monkeypatch.setattr(explore_module, "FULL_SPACE_LIMIT", 0)
+    settled: list[int] = []
+    real = graph_module.GraphExplorer._finish
+
+    def finish(self):
+        settled.append(len(self.ex.settled))
+        return real(self)
+
+    monkeypatch.setattr(graph_module.GraphExplorer, "_finish", finish)
+
+    def compiled():
+        return compile_file(PRISM / name, Options(overrides=dict(defines))).mdp
+    graph = compiled()
+    assert settled and settled[0] > 0
+    ref = reference(monkeypatch, compiled)
+    assert graph.probability_denominator == ref.probability_denominator
+    assert_same(graph, ref)

@@ -147,6 +147,11 @@ class _Exactness:
                     raise Fallback
             if not real.all():
                 self.spec.setdefault(key, []).append((batch[rows[~real]], p[~real]))
+        for cmd in {id(c): c for c, _, _, _ in record}.values():
+            if id(cmd) not in self.ex.settled and all(
+                    self.const_used.get(id(br)) for br in cmd.branches
+                    if br.prob is not None and br.prob.is_const):
+                self.ex.settled.add(id(cmd))
 
     def denominator(self, reached: np.ndarray, code: np.ndarray) -> int:
         dens = [1] * len(self.ex.m.modules)

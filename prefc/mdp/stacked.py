@@ -158,9 +158,10 @@ def _account(ex: Expander, cmds: list[Command], st: StackTable | CommandList,
         sub = None
         # a command evaluated from its expressions has accounted for its probabilities
         tabulated = isinstance(st, StackTable) or isinstance(st.tables[k], CommandTable)
+        settled = id(cmd) in ex.settled  # its constant probabilities need no more records
         for b, br in enumerate(cmd.branches if tabulated else ()):
-            if br.prob is not None and ex.exact_ok:
+            if br.prob is not None and ex.exact_ok and not (settled and br.prob.is_const):
                 sub = env.take(rows) if sub is None else sub
                 ex.account(br, P[b, sel], sub, cmd, rows)
-        if ex.record is not None:
+        if ex.record is not None and not settled:
             ex.record.append((cmd, None, rows, None))
