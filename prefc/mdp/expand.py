@@ -292,7 +292,8 @@ class Expander:
         if not self.exact_ok:
             return
         if self.record is not None:
-            self.record.append((cmd, br, rows, None if br.prob.is_const else p))
+            if not (br.prob.is_const and id(cmd) in self.settled):
+                self.record.append((cmd, br, rows, None if br.prob.is_const else p))
             return
         if br.prob.is_const:
             self._add_den(mod, Fraction(br.prob.const))  # type: ignore[arg-type]
