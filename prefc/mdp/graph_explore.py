@@ -3,14 +3,16 @@
 States are expanded (:class:`~prefc.mdp.expand.Expander`) a whole frontier at a time, and
 while frontiers stay tiny (a deep model such as a long counter) together with states
 predicted from the recent code deltas, speculatively: a speculative state counts only once a
-reached state leads to it (one BFS per round in scipy). Afterwards one breadth-first search
-over the discovered graph numbers the reachable states exactly as the level explorer of
-:mod:`prefc.mdp.explore` does, so the cost per state and per transition is the same on deep
-and on wide models. Whatever would make the output depend on the blocks (a diagnostic, more
-than ``max_states`` states, a probability with too many values) raises :class:`Fallback`,
-except that more than ``max_states`` states with no diagnostic met is :class:`TooManyStates`
-(the level explorer would report that too, after exploring them all again, one BFS level at
-a time; the count it stopped at is the graph explorer's own).
+reached state leads to it (one BFS per round in scipy). A small valuation space is expanded
+whole, as one speculative round, once the batches so far have cost about as much.
+Afterwards one breadth-first search over the discovered graph numbers the reachable states
+exactly as the level explorer of :mod:`prefc.mdp.explore` does, so the cost per state and
+per transition is the same on deep and on wide models. Whatever would make the output depend
+on the blocks (a diagnostic, more than ``max_states`` states, a probability with too many
+values) raises :class:`Fallback`, except that more than ``max_states`` states with no
+diagnostic met is :class:`TooManyStates` (the level explorer would report that too, after
+exploring them all again, one BFS level at a time; the count it stopped at is the graph
+explorer's own).
 """
 
 from __future__ import annotations
