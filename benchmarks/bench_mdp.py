@@ -93,7 +93,7 @@ def deep_vs_wide(quick: bool) -> None:
     times = {}
     for name, text in (("counter 0..N (deep)", DEEP), ("binary tree (wide)", WIDE)):
         items = parse(SourceFile("dw.pref", text)).items
-        g, m = best_of(lambda items=items: build_mdp(items, {"N": n}), 1 if quick else 3)
+        g, m = best_of(lambda items=items: build_mdp(items, {"N": n}), 1 if quick else 7)
         lv, m2 = best_of(lambda items=items: build_with_levels(items, {"N": n}), 1)
         assert (m.transitions != m2.transitions).nnz == 0
         assert (m.valuations == m2.valuations).all()
