@@ -50,7 +50,7 @@ from prefc.spec.model import (
     SymbolicModel,
     command_head,
 )
-from prefc.spec.values import CExpr, Env, EvalError, format_value
+from prefc.spec.values import CExpr, Env, EvalError, failed_states, format_value
 
 FLOAT_EXACT = 1 << 52  # codes below this divide exactly as binary64
 EXACT_VALUES_LIMIT = 256  # more distinct values of a probability in one block: not exact
@@ -182,19 +182,10 @@ class Expander:
     def eval(self, c: CExpr, env: Env, need: np.ndarray | None = None):
         """``c`` on every state of ``env``, and the mask of the states where its evaluation
         failed (None if nowhere); failures where ``need`` holds are reported (E0509)."""
-        if not c.risky:
-            return c.full(env), None
-        env.need, env.errs = need, []
-        try:
-            value = c.full(env)
-        finally:
-            env.need = None
-        failed = None
-        for span, message, help_, bad in env.errs:
+        value, errs = env.evaluate(c, need)
+        for span, message, help_, bad in errs:
             self.report("E0509", message, span, env, int(np.argmax(bad)), help=help_)
-            failed = bad if failed is None else failed | bad
-        env.errs = []
-        return value, failed
+        return value, failed_states(errs)
 
     def report(self, code: str, message: str, span: Span, env: Env, j: int, **kw) -> None:
         key = (code, span.start)

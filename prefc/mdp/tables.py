@@ -22,7 +22,7 @@ import numpy as np
 
 from prefc.lang import ast
 from prefc.spec.model import PROB_TOLERANCE, Command, SymbolicModel
-from prefc.spec.values import CExpr, Env
+from prefc.spec.values import CExpr, Env, failed_states
 
 TABLE_LIMIT = 1 << 12  # the most valuations a table covers at first (about 0.6 ms) ...
 TABLE_MAX = 1 << 19  # ... growing with the blocks that need it (tried again at 2^k) to this
@@ -112,18 +112,8 @@ def read_variables(model: SymbolicModel, cmd: Command) -> set[int]:
 
 def _eval(c: CExpr, env: Env, need: np.ndarray | None) -> tuple[np.ndarray, np.ndarray | None]:
     """``c`` on the table's states and where its evaluation fails (None: nowhere)."""
-    if not c.risky:
-        return c.full(env), None
-    env.need, env.errs = need, []
-    try:
-        value = c.full(env)
-    finally:
-        env.need = None
-    failed = None
-    for _, _, _, bad in env.errs:
-        failed = bad if failed is None else failed | bad
-    env.errs = []
-    return value, failed
+    value, errs = env.evaluate(c, need)
+    return value, failed_states(errs)
 
 
 def _or(a: np.ndarray | None, b: np.ndarray | None) -> np.ndarray | None:
@@ -145,19 +135,24 @@ def build_table(model: SymbolicModel, cmd: Command, var_ids: tuple[int, ...] | N
         return None
     if var_ids is None:
         var_ids = tuple(sorted((reads or read_variables)(model, cmd)))
-    variables = [model.variables[i] for i in var_ids]
-    size = math.prod(v.radix for v in variables)
-    if size > limit:
+    space = _valuations(model, var_ids, limit)
+    if space is None:
         return None
-    env, strides = _valuations(variables, size)
+    env, strides = space
     try:
         return _tabulate(model, cmd, env, var_ids, strides)
     except KeyError:  # it reads a variable the AST walk did not find: no table
         return None
 
 
-def _valuations(variables: list, size: int) -> tuple[Env, tuple[int, ...]]:
-    """Every valuation of ``variables`` (``size`` of them) as a block, and the strides."""
+def _valuations(model: SymbolicModel, var_ids: tuple[int, ...], limit: int
+                ) -> tuple[Env, tuple[int, ...]] | None:
+    """Every valuation of the variables ``var_ids`` as a block, and the strides; None when
+    there are more than ``limit``."""
+    variables = [model.variables[i] for i in var_ids]
+    size = math.prod(v.radix for v in variables)
+    if size > limit:
+        return None
     strides, s = [], 1
     for v in reversed(variables):
         strides.append(s)
@@ -187,11 +182,11 @@ def build_guard(model: SymbolicModel, cmd: Command, limit: int) -> GuardTable | 
     if cmd.guard.type == "error":
         return None
     var_ids = tuple(sorted(node_variables(model, cmd.node.guard)))
-    variables = [model.variables[i] for i in var_ids]
-    size = math.prod(v.radix for v in variables)
-    if size > limit:
+    space = _valuations(model, var_ids, limit)
+    if space is None:
         return None
-    env, strides = _valuations(variables, size)
+    env, strides = space
+    variables = [model.variables[i] for i in var_ids]
     try:
         guard, bad = _eval(cmd.guard, env, None)
     except KeyError:
@@ -200,7 +195,7 @@ def build_guard(model: SymbolicModel, cmd: Command, limit: int) -> GuardTable | 
         bad = None
     return GuardTable(var_ids, tuple(v.name for v in variables),
                       tuple(v.lo for v in variables), strides,
-                      np.broadcast_to(np.asarray(guard, dtype=bool), (size,)), bad)
+                      np.broadcast_to(np.asarray(guard, dtype=bool), (env.n,)), bad)
 
 
 def _tabulate(model: SymbolicModel, cmd: Command, env: Env, var_ids: tuple[int, ...],

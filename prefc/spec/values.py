@@ -43,6 +43,14 @@ class EvalError(Exception):
         self.message, self.span = message, span
 
 
+def failed_states(errs: list[tuple[Span, str, str, np.ndarray]]) -> np.ndarray | None:
+    """The states where any of ``errs`` occurred (None: nowhere)."""
+    failed = None
+    for *_, bad in errs:
+        failed = bad if failed is None else failed | bad
+    return failed
+
+
 @dataclass
 class Env:
     """A block of ``n`` states: one int64 column per variable, plus a per-block cache."""
@@ -67,6 +75,20 @@ class Env:
             bad = np.logical_and(bad, self.need)
         if bad.any():  # type: ignore[union-attr]
             self.errs.append((span, message, help, np.broadcast_to(bad, (self.n,))))
+
+    def evaluate(self, c: CExpr, need: np.ndarray | None = None
+                 ) -> tuple[np.ndarray, list[tuple[Span, str, str, np.ndarray]]]:
+        """``c`` on every state of the block, and the evaluation errors it met where ``need``
+        holds (each: span, message, help, the states' mask)."""
+        if not c.risky:
+            return c.full(self), []
+        self.need, self.errs = need, []
+        try:
+            value = c.full(self)
+        finally:
+            self.need = None
+        errs, self.errs = self.errs, []
+        return value, errs
 
     def narrowed(self, mask: object, c: CExpr) -> object:
         """``c`` evaluated with its errors reported only where ``mask`` (and ``need``) hold."""
