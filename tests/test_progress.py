@@ -16,13 +16,17 @@ def test_stages_report_to_a_listener(monkeypatch) -> None:
     seen: list[tuple[str, dict]] = []
     with progress.listening(lambda stage, fields: seen.append((stage, fields))):
         compiled = prefc.compile_file(EXAMPLES / "garden.pref")
-        prefc.front(compiled, order="weak*")
+        front = prefc.front(compiled, order="weak*")
         prefc.solve(compiled, weights=200)
     stages = {s for s, _ in seen}
     assert {"exploring the MDP", "building the product", "Pareto front",
             "weighted sums"} <= stages
     fronts = [f for s, f in seen if s == "Pareto front"]
     assert fronts[-1]["vertices"] >= fronts[0]["vertices"] > 0
+    # the gap each round reports bounds the distance to the true front; the last is the front's
+    gaps = [float(f["gap"]) for f in fronts]
+    assert gaps[0] > gaps[-1] and gaps[-1] <= 1e-9
+    assert float(fronts[-1]["gap"]) == float(f"{front.front.gap:.2g}")
 
 
 def test_no_listener_no_output(capsys) -> None:

@@ -29,7 +29,8 @@ class BuiltinEngine(Engine):
               max_vertices: int = DEFAULT_MAX_VERTICES) -> Front:
         def tick(round_: dict) -> None:
             progress.report("Pareto front", vertices=round_["points"],
-                            open_facets=round_["unsolved"], facets=round_["facets"])
+                            open_facets=round_["unsolved"], facets=round_["facets"],
+                            gap=f"{round_['gap']:.2g}")
 
         return pareto_front(momdp.product, momdp.objective_list, epsilon=epsilon,
                             max_vertices=max_vertices, progress=tick)

@@ -347,15 +347,18 @@ def _pareto_front(product: ProductMDP, objectives: list[frozenset[int]],
         stats["hull_s"] += time.perf_counter() - th
         best = np.array([optimum.get(_key(n), np.inf) for n in hull.normals])
         todo = ~np.isfinite(best)
+        upper = best.copy()  # a bound on each facet's support: its optimum, or outer bound
         if todo.any() and add:  # facets the outer approximation already certifies
             idx = np.flatnonzero(todo)
             bound = outer_bounds(solved, lo, store.values, hull.normals[idx])
+            upper[idx] = np.maximum(bound, hull.offsets[idx])
             ok = bound - hull.offsets[idx] <= threshold
-            best[idx[ok]] = np.maximum(bound[ok], hull.offsets[idx[ok]])
+            best[idx[ok]] = upper[idx[ok]]
             todo[idx[ok]] = False
             stats["outer_certified"] += int(ok.sum())
         stats.setdefault("history", []).append(
             {"points": store.size, "facets": int(best.size), "unsolved": int(todo.sum()),
+             "gap": float((upper - hull.offsets).max(initial=0.0)),
              "s": round(time.perf_counter() - t0, 3)})
         if progress is not None:
             progress(stats["history"][-1])
