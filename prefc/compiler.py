@@ -30,6 +30,7 @@ from prefc.lang import ast
 from prefc.lang.loader import Parse, load_items, read_source
 from prefc.lang.syntax import parse_with_recovery
 from prefc.logic.alphabet import Letter, SymbolicPowerset, powerset_alphabet
+from prefc.logic.budget import TranslationTooLarge, translation_limits
 from prefc.mdp.explicit import ExplicitMDP
 from prefc.preference.order import Order, resolve
 from prefc.preference.pdfa import PDFA, PdfaTooLarge
@@ -39,6 +40,7 @@ from prefc.spec.names import Declarations
 
 MAX_POWERSET_ATOMS = 16  # beyond this many props the powerset stays symbolic (guards)
 DFA_CACHE_SIZE = 512  # goal DFAs kept across compiles in one process (the language server)
+EDGES_PER_STATE_LIMIT = 5  # a translation's guarded edges: at most this × --max-pdfa-states
 
 
 @dataclass
@@ -135,7 +137,8 @@ def compile_source(source: SourceFile, options: Options | None = None, *,
     semantics = options.semantics or str(spec.option("semantics", DEFAULT_SEMANTICS))
     completion = options.completion or str(spec.option("completion", DEFAULT_COMPLETION))
     with timer.stage("ltlf->dfa"):
-        compile_dfa = _dfa_compiler(alphabet, options.ltlf_backend)
+        compile_dfa = _dfa_compiler(alphabet, options.ltlf_backend, spec,
+                                    options.max_pdfa_states)
         completion_span = spec.options["completion"][1] if "completion" in spec.options else None
         order = resolve(spec.goals, spec.relations, compile_dfa, completion=completion,
                         completion_span=completion_span)
@@ -168,6 +171,25 @@ def _pdfa_too_large(spec: CheckedSpec, exc: PdfaTooLarge) -> Diagnostic:
         help = ("order more of the goals in `prefer` (incomparable goals make every subset "
                 "its own node), or merge goals into one")
     return Diagnostic.error("E0403", message, spec.goals[0].span if spec.goals else None,
+                            help=help)
+
+
+def _dfa_too_large(spec: CheckedSpec, formula: object, exc: TranslationTooLarge
+                   ) -> Diagnostic:
+    """E0403 at the goal whose translation outgrew the limit (the first goal for a formula
+    of merged goals or of the completion)."""
+    goal = next((g for g in spec.goals if g.formula == formula), None)
+    name = f"goal `{goal.name}`" if goal is not None else "a goal of the preference"
+    anchor = goal or (spec.goals[0] if spec.goals else None)
+    if exc.what == "states":
+        message = (f"the DFA of {name} has more than {exc.limit:,} states (stopped at "
+                   f"{exc.size:,})")
+    else:
+        message = (f"the DFA of {name} has more than {exc.limit:,} guarded edges (stopped "
+                   f"at {exc.size:,})")
+    help = (f"raise --max-pdfa-states N (a goal's translation may use N states and "
+            f"{EDGES_PER_STATE_LIMIT}×N guarded edges), or split the goal into smaller goals")
+    return Diagnostic.error("E0403", message, anchor.span if anchor is not None else None,
                             help=help)
 
 
@@ -220,21 +242,31 @@ def _alphabet(spec: CheckedSpec, mdp: ExplicitMDP | None, options: Options
 _DFAS: OrderedDict = OrderedDict()  # (formula, alphabet, backend) -> DFA, least recent first
 
 
-def _dfa_compiler(alphabet: tuple[Letter, ...] | SymbolicPowerset, backend: str):
-    """Goal → DFA, memoised across compiles by the formula, the alphabet and the backend
-    (a pure function of the three; the language server recompiles on every keystroke)."""
+def _dfa_compiler(alphabet: tuple[Letter, ...] | SymbolicPowerset, backend: str,
+                  spec: CheckedSpec, max_states: int):
+    """Goal → DFA, memoised across compiles by the formula, the alphabet, the backend and
+    the limit (a pure function of the four; the language server recompiles on every
+    keystroke). Every automaton of a translation keeps within ``max_states`` states and
+    EDGES_PER_STATE_LIMIT times as many guarded edges, else E0403 at the goal."""
     from prefc.logic.mona import BackendError, ltlf_to_dfa_backend, symbolic_backend
 
+    max_edges = EDGES_PER_STATE_LIMIT * max_states
+
     def compile_dfa(formula):
-        key = (formula, alphabet, backend)
+        key = (formula, alphabet, backend, max_states)
         if key in _DFAS:
             _DFAS.move_to_end(key)
             return _DFAS[key]
         try:
-            if isinstance(alphabet, SymbolicPowerset):
-                dfa = symbolic_backend(formula, alphabet.atoms, backend)
-            else:
-                dfa = ltlf_to_dfa_backend(formula, alphabet, backend=backend)
+            with translation_limits(max_states, max_edges) as limits:
+                if isinstance(alphabet, SymbolicPowerset):
+                    dfa = symbolic_backend(formula, alphabet.atoms, backend)
+                    limits.check(dfa.n_states, dfa.n_edges)
+                else:
+                    dfa = ltlf_to_dfa_backend(formula, alphabet, backend=backend)
+                    limits.check(dfa.delta.shape[0])
+        except TranslationTooLarge as exc:
+            raise PrefcError([_dfa_too_large(spec, formula, exc)]) from None
         except BackendError as exc:
             raise PrefcError([Diagnostic.error(
                 "E0402", f"LTLf backend `{backend}` failed: {exc}",

@@ -128,7 +128,10 @@ CATALOGUE: dict[str, Entry] = {
         "PDFA too large",
         "The PDFA is the product of the goals' DFAs, so it can grow exponentially with the "
         "number of goals; it exceeds --max-pdfa-states, or the preference has more distinct "
-        "most-preferred goal sets than its graph can hold (4,096).",
+        "most-preferred goal sets than its graph can hold (4,096). One goal's translation "
+        "is held to the same limit: each automaton it builds (progression states, the "
+        "products of its conjuncts) has at most --max-pdfa-states states and five times as "
+        "many guarded edges, so a goal whose DFA explodes stops early, at the goal.",
     ),
     "E0501": Entry("type error", "Boolean where Boolean is needed, numbers where numbers are."),
     "W0503": Entry(

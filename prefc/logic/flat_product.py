@@ -20,6 +20,7 @@ from operator import itemgetter
 
 import numpy as np
 
+from prefc.logic.budget import current_limits
 from prefc.logic.guards import Guard, GuardSpace
 from prefc.logic.partition import FlatEdges, exact_blocks
 
@@ -141,7 +142,9 @@ def flat_product(a_edges: Sequence, a_initial: int, b_edges: Sequence, b_initial
     frontier = np.array([code0], dtype=np.int64)
     parts_src, parts_tgt, parts_size, parts_mask = [], [], [], []
     guards: list[Guard] = []
+    limits = current_limits()
     while len(frontier):
+        limits.check(n_known, len(guards))
         fid = index[frontier]
         qa, qb = frontier // nb, frontier % nb
         ia, own = _ranges(A.start[qa], A.count[qa])
@@ -167,6 +170,8 @@ def flat_product(a_edges: Sequence, a_initial: int, b_edges: Sequence, b_initial
             by_complement = (n_as + n_bs > 0) & (n_as + 2 * n_bs > n_stay)
         conj = ~sunk_b | ~by_complement[powner]
         at = np.flatnonzero(conj)
+        if not exhaustive:  # the pairs that stay are edges: check before conjoining them
+            limits.check(n_known, len(guards) + len(sunk_b) - int(sunk_b.sum()))
         pg = [ga[i] & gb[j] for i, j in zip(pa[at].tolist(), ib[at].tolist(), strict=True)]
         if exhaustive:
             live = np.fromiter((g != false for g in pg), bool, len(pg))
@@ -237,6 +242,7 @@ def flat_product(a_edges: Sequence, a_initial: int, b_edges: Sequence, b_initial
         guards.append(space.true)
         if keys is not None:
             keys = (np.r_[keys[0], 0], np.r_[keys[1], 0])
+    limits.check(n_known, len(guards))
     order = np.argsort(src, kind="stable")
     guards = [guards[i] for i in order.tolist()]
     if keys is not None:

@@ -14,6 +14,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from prefc.logic.budget import current_limits
 from prefc.logic.guards import Guard, GuardSpace
 
 Key = tuple[int, int]  # GuardSpace.letter_key of a guard
@@ -40,8 +41,14 @@ def pair_product(
     out: list[tuple[tuple[int, Guard], ...]] = []
     out_keys: list[list[Key]] | None = [] if with_keys else None
     sink = -1
+    limits = current_limits()
+    max_states = limits.max_states if limits.max_states is not None else -1
+    max_edges = limits.max_edges if limits.max_edges is not None else -1
+    n_edges = 0
     head = 0
     while head < len(comps):
+        if len(comps) > max_states >= 0 or n_edges > max_edges >= 0:
+            limits.check(len(comps), n_edges)
         qa, qb = comps[head]
         head += 1
         if head - 1 == sink:
@@ -92,6 +99,8 @@ def pair_product(
             if sink_key is not None:
                 row_keys.append(sink_key)
         out.append(tuple(row))
+        n_edges += len(row)
         if out_keys is not None:
             out_keys.append(row_keys)
+    limits.check(len(comps), n_edges)
     return np.asarray(comps, dtype=np.int64).reshape(len(comps), 2), out, out_keys

@@ -15,6 +15,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from prefc.logic.alphabet import Letter
+from prefc.logic.budget import current_limits
 from prefc.logic.dfa import DFA, minimize
 from prefc.logic.ltlf import Formula
 from prefc.logic.nnf import (
@@ -219,8 +220,10 @@ def ltlf_to_dfa_by_letters(f: Formula, alphabet: Sequence[Letter]) -> DFA:
         index = {start: 0}
         states = [start]
         rows: list[list[int]] = []
+        limits = current_limits()
         head = 0
         while head < len(states):
+            limits.check(len(states))
             obligations, _ = states[head]
             head += 1
             row = []

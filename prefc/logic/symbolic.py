@@ -17,6 +17,7 @@ from functools import cached_property
 import numpy as np
 
 from prefc.logic.alphabet import Letter, letter_sort_key
+from prefc.logic.budget import current_limits
 from prefc.logic.dfa import DFA, minimize
 from prefc.logic.flat_product import flat_minimal, flat_product, with_fresh_initial
 from prefc.logic.guards import SPACE, Guard, GuardSpace
@@ -332,9 +333,12 @@ def product_reach_symbolic(
         seen_atoms |= set(d.atoms)
     conjoin = space.conjoin_disjoint if disjoint and ordered else (lambda g, h: g & h)
     limit = max_states if max_states is not None and absorbing is None else None
+    budget = current_limits()
+    n_edges = 0
     while head < len(states):
         if limit is not None and len(states) > limit:
             raise ProductTooLarge(len(states))
+        budget.check(len(states), n_edges)
         comp = states[head]
         head += 1
         if head - 1 == sink:
@@ -375,6 +379,8 @@ def product_reach_symbolic(
                 states.append(tup)
             row.append((got, g))
         out.append(tuple(row))
+        n_edges += len(row)
+    budget.check(len(states), n_edges)
     comps = np.asarray(states, dtype=np.int64).reshape(len(states), len(dfas))
     return comps, out
 

@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from prefc.logic import symbolic as sym
+from prefc.logic.budget import current_limits
 from prefc.logic.guards import SPACE, Guard, GuardSpace, paused_gc
 from prefc.logic.ltlf import Formula
 from prefc.logic.nnf import (
@@ -320,8 +321,14 @@ def _progression_dfa(f: Formula, scratch: _Scratch, canonical: bool) -> sym.Symb
     index = {(int(start_state), False): 0}
     accepting = [False]
     edges: list[sym.Edges] = []
+    limits = current_limits()
+    max_states = limits.max_states if limits.max_states is not None else -1
+    max_edges = limits.max_edges if limits.max_edges is not None else -1
+    n_edges = 0
     head = 0
     while head < len(states):
+        if len(states) > max_states >= 0 or n_edges > max_edges >= 0:
+            limits.check(len(states), n_edges)
         state = states[head]
         head += 1
         row = []
@@ -334,6 +341,8 @@ def _progression_dfa(f: Formula, scratch: _Scratch, canonical: bool) -> sym.Symb
                 accepting.append(key[1])
             row.append((got, g))
         edges.append(tuple(row))
+        n_edges += len(row)
+    limits.check(len(states), n_edges)
     states.clear()
     prog.unfold_memo.clear()
     prog.end_memo.clear()

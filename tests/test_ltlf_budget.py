@@ -1,0 +1,104 @@
+"""The resource guard on translation: every stage of one goal's LTLf → DFA keeps within a
+state and an edge limit, stops early with E0403 at the goal, and changes nothing below it."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from prefc.cli import app
+from prefc.logic import symbolic as sym
+from prefc.logic.alphabet import powerset_alphabet
+from prefc.logic.budget import TranslationTooLarge, current_limits, translation_limits
+from prefc.logic.families import gfand, read_formula
+from prefc.logic.flat_product import flat_product
+from prefc.logic.progression import ltlf_to_dfa_by_letters
+from prefc.logic.symbolic_progression import ltlf_to_symbolic
+
+SPEC = """prop a; prop b; prop c; prop d;
+goal small = F a;
+goal big = G (F a & F b & F c & F d);
+alphabet powerset;
+"""
+
+
+def run(*args: str) -> tuple[int, str]:
+    result = CliRunner().invoke(app, [str(a) for a in args])
+    return result.exit_code, result.stderr + result.stdout
+
+
+def test_a_goal_beyond_the_limit_is_a_located_error(tmp_path: Path) -> None:
+    spec = tmp_path / "goals.pref"
+    spec.write_text(SPEC, encoding="utf-8")
+    code, out = run("check", spec, "--max-pdfa-states", "6")
+    assert code == 1, out
+    assert f"{spec}:3:6: error[E0403]: the DFA of goal `big` has more than 6 states" in out
+    assert "raise --max-pdfa-states N" in out
+    assert "Traceback" not in out
+    code, out = run("check", spec, "--max-pdfa-states", "40")  # above every stage
+    assert code == 0 and "E0403" not in out, out
+
+
+def test_under_the_limit_the_output_is_unchanged(tmp_path: Path) -> None:
+    spec = tmp_path / "goals.pref"
+    spec.write_text(SPEC, encoding="utf-8")
+    plain = run("compile", spec, "--emit", "pdfa")
+    assert plain[0] == 0, plain[1]
+    assert run("compile", spec, "--emit", "pdfa", "--max-pdfa-states", "40") == plain
+
+
+@pytest.mark.parametrize("text", [
+    "G (F a & F b & F c & F d)",
+    "(a U b) & G (c -> X[!] d) & F (a & !c)",
+    "!(F a <-> G (b | X[!] c))",
+])
+def test_limits_above_every_stage_leave_the_translation_alone(text: str) -> None:
+    f = read_formula(text)
+    free = ltlf_to_symbolic(f)
+    with translation_limits(10_000, 100_000):
+        bound = ltlf_to_symbolic(f)
+    assert bound.edges == free.edges
+    assert (bound.accepting == free.accepting).all()
+    assert current_limits().max_states is None  # the block restores the previous limits
+
+
+def test_progression_stops_at_the_state_limit() -> None:
+    f = read_formula("F(a & X[!](b & X[!](c & X[!] d)))")  # one temporal leaf
+    n = ltlf_to_symbolic(f).n_states  # progression visits at least the minimal DFA's states
+    with translation_limits(n - 1, None), pytest.raises(TranslationTooLarge) as got:
+        ltlf_to_symbolic(f)
+    assert got.value.what == "states" and got.value.limit == n - 1 and got.value.size >= n
+    letters = powerset_alphabet(sorted(f.atoms))
+    with translation_limits(n - 1, None), pytest.raises(TranslationTooLarge):
+        ltlf_to_dfa_by_letters(f, letters)
+
+
+def test_pair_product_stops_at_the_edge_limit() -> None:
+    f = read_formula("(F a & F b) & (G (c -> X[!] d) & F (a & c))")
+    d = ltlf_to_symbolic(f)  # small conjuncts: the products run on tuples
+    with translation_limits(None, d.n_edges - 1), pytest.raises(TranslationTooLarge) as got:
+        ltlf_to_symbolic(f)
+    assert got.value.what == "edges" and got.value.size >= d.n_edges
+
+
+def test_flat_product_stops_at_the_edge_limit(monkeypatch) -> None:
+    f = gfand(10)  # its last product runs on edge arrays
+    d = ltlf_to_symbolic(f)
+    sizes: list[int] = []
+
+    def spy(*args, **kwargs):
+        p = flat_product(*args, **kwargs)
+        sizes.append(len(p.guards))
+        return p
+
+    monkeypatch.setattr(sym, "flat_product", spy)
+    assert ltlf_to_symbolic(f).edges == d.edges
+    assert sizes, "no product ran on edge arrays"
+    largest = max(sizes)
+    with translation_limits(None, largest - 1), pytest.raises(TranslationTooLarge) as got:
+        ltlf_to_symbolic(f)
+    assert got.value.what == "edges" and got.value.size >= largest
+    with translation_limits(None, largest):
+        assert ltlf_to_symbolic(f).edges == d.edges
