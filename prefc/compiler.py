@@ -30,7 +30,7 @@ from prefc.lang import ast
 from prefc.lang.loader import Parse, load_items, read_source
 from prefc.lang.syntax import parse_with_recovery
 from prefc.logic.alphabet import Letter, SymbolicPowerset, powerset_alphabet
-from prefc.logic.budget import TranslationTooLarge, translation_limits
+from prefc.logic.budget import EDGES_PER_STATE, TranslationTooLarge, translation_limits
 from prefc.mdp.explicit import ExplicitMDP
 from prefc.preference.order import Order, resolve
 from prefc.preference.pdfa import PDFA, PdfaTooLarge
@@ -40,7 +40,6 @@ from prefc.spec.names import Declarations
 
 MAX_POWERSET_ATOMS = 16  # beyond this many props the powerset stays symbolic (guards)
 DFA_CACHE_SIZE = 512  # goal DFAs kept across compiles in one process (the language server)
-EDGES_PER_STATE_LIMIT = 5  # a translation's guarded edges: at most this × --max-pdfa-states
 
 
 @dataclass
@@ -165,6 +164,11 @@ def _pdfa_too_large(spec: CheckedSpec, exc: PdfaTooLarge) -> Diagnostic:
         message = (f"the PDFA of {goals} goals has more than {exc.limit:,} states (stopped "
                    f"at {exc.size:,})")
         help = "raise --max-pdfa-states N, or use fewer goals (the PDFA is their product)"
+    elif exc.what == "edges":
+        message = (f"the PDFA of {goals} goals has more than {exc.limit:,} guarded edges "
+                   f"(stopped at {exc.size:,})")
+        help = (f"raise --max-pdfa-states N (the PDFA may have {EDGES_PER_STATE}×N guarded "
+                "edges), or use fewer goals (the PDFA is their product)")
     else:
         message = (f"the preference over {goals} goals has {exc.size:,} distinct most-"
                    f"preferred goal sets, more than the {exc.limit:,} its graph can hold")
@@ -188,7 +192,7 @@ def _dfa_too_large(spec: CheckedSpec, formula: object, exc: TranslationTooLarge
         message = (f"the DFA of {name} has more than {exc.limit:,} guarded edges (stopped "
                    f"at {exc.size:,})")
     help = (f"raise --max-pdfa-states N (a goal's translation may use N states and "
-            f"{EDGES_PER_STATE_LIMIT}×N guarded edges), or split the goal into smaller goals")
+            f"{EDGES_PER_STATE}×N guarded edges), or split the goal into smaller goals")
     return Diagnostic.error("E0403", message, anchor.span if anchor is not None else None,
                             help=help)
 
@@ -247,10 +251,10 @@ def _dfa_compiler(alphabet: tuple[Letter, ...] | SymbolicPowerset, backend: str,
     """Goal → DFA, memoised across compiles by the formula, the alphabet, the backend and
     the limit (a pure function of the four; the language server recompiles on every
     keystroke). Every automaton of a translation keeps within ``max_states`` states and
-    EDGES_PER_STATE_LIMIT times as many guarded edges, else E0403 at the goal."""
+    EDGES_PER_STATE times as many guarded edges, else E0403 at the goal."""
     from prefc.logic.mona import BackendError, ltlf_to_dfa_backend, symbolic_backend
 
-    max_edges = EDGES_PER_STATE_LIMIT * max_states
+    max_edges = EDGES_PER_STATE * max_states
 
     def compile_dfa(formula):
         key = (formula, alphabet, backend, max_states)

@@ -102,3 +102,20 @@ def test_flat_product_stops_at_the_edge_limit(monkeypatch) -> None:
     assert got.value.what == "edges" and got.value.size >= largest
     with translation_limits(None, largest):
         assert ltlf_to_symbolic(f).edges == d.edges
+
+
+def test_the_pdfa_of_guards_stops_at_its_edge_limit(tmp_path: Path) -> None:
+    # 17 props: the powerset stays symbolic; the PDFA of four `F x` has 17 states (with the
+    # completion's); its unminimised product, up to 96 guarded edges
+    spec = tmp_path / "edges.pref"
+    props = "".join(f"prop {chr(ord('a') + i)}; " for i in range(17))
+    spec.write_text(props + "\ngoal ga = F a; goal gb = F b; goal gc = F c; goal gd = F d;\n"
+                    "prefer { ga > gb; gb > gc; gc > gd; }\nalphabet powerset;\n",
+                    encoding="utf-8")
+    code, out = run("check", spec, "--max-pdfa-states", "17")
+    assert code == 1, out
+    assert "error[E0403]: the PDFA of 4 goals has more than 85 guarded edges (stopped at 86)" \
+        in out
+    plain = run("compile", spec, "--emit", "pdfa")
+    assert plain[0] == 0, plain[1]
+    assert run("compile", spec, "--emit", "pdfa", "--max-pdfa-states", "20") == plain

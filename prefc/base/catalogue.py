@@ -130,8 +130,9 @@ CATALOGUE: dict[str, Entry] = {
         "number of goals; it exceeds --max-pdfa-states, or the preference has more distinct "
         "most-preferred goal sets than its graph can hold (4,096). One goal's translation "
         "is held to the same limit: each automaton it builds (progression states, the "
-        "products of its conjuncts) has at most --max-pdfa-states states and five times as "
-        "many guarded edges, so a goal whose DFA explodes stops early, at the goal.",
+        "products of its conjuncts), and the PDFA of guards too, has at most --max-pdfa-states "
+        "states and five times as many guarded edges, so a goal whose DFA explodes stops "
+        "early, at the goal.",
     ),
     "E0501": Entry("type error", "Boolean where Boolean is needed, numbers where numbers are."),
     "W0503": Entry(

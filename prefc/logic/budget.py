@@ -9,6 +9,8 @@ from contextlib import contextmanager
 from contextvars import ContextVar
 from dataclasses import dataclass
 
+EDGES_PER_STATE = 5  # the default edge limit: this many guarded edges per allowed state
+
 
 class TranslationTooLarge(Exception):
     """An automaton of a translation outgrew a limit: ``what`` ("states" or "edges")

@@ -27,6 +27,7 @@ from scipy.sparse.csgraph import connected_components
 from prefc.base.choices import DEFAULT_SEMANTICS, MAX_PREFERENCE_NODES, Semantics
 from prefc.base.graphs import transitive_closure
 from prefc.logic.alphabet import Letter
+from prefc.logic.budget import EDGES_PER_STATE, TranslationTooLarge, translation_limits
 from prefc.logic.dfa import DFA, bfs_order, moore_minimize, product_reach
 
 if TYPE_CHECKING:  # the symbolic alphabet (and `dd`) is imported only when used
@@ -43,7 +44,8 @@ class GoalInfo:
 
 
 class PdfaTooLarge(Exception):
-    """The PDFA outgrew a limit: ``what`` ("states" or "goal sets") reached ``size``."""
+    """The PDFA outgrew a limit: ``what`` ("states", "edges" or "goal sets") reached
+    ``size``."""
 
     def __init__(self, what: str, size: int, limit: int):
         super().__init__(f"{what}: more than {limit:,} (stopped at {size:,})")
@@ -408,10 +410,14 @@ def build_pdfa_guards(
     geq = np.asarray(geq, dtype=bool)
     if len(goals) != k or geq.shape != (k, k) or not np.diag(geq).all():
         raise ValueError("one DFA per goal and a reflexive k×k geq are needed")
+    max_edges = None if max_states is None else EDGES_PER_STATE * max_states
     try:
-        comps, edges = product_reach_symbolic(goal_dfas, max_states=max_states)
+        with translation_limits(None, max_edges):
+            comps, edges = product_reach_symbolic(goal_dfas, max_states=max_states)
     except ProductTooLarge as exc:
         raise PdfaTooLarge("states", exc.size, max_states or 0) from None
+    except TranslationTooLarge as exc:
+        raise PdfaTooLarge("edges", exc.size, exc.limit) from None
     acc = np.stack([d.accepting[comps[:, i]] for i, d in enumerate(goal_dfas)], axis=1)
     acc_class = np.unique(acc, axis=0, return_inverse=True)[1].reshape(-1)
     block = moore_blocks(edges, acc_class.tolist())
