@@ -22,7 +22,7 @@ import numpy as np
 
 from prefc.logic.budget import current_limits
 from prefc.logic.guards import Guard, GuardSpace
-from prefc.logic.partition import FlatEdges, exact_blocks
+from prefc.logic.partition import FlatEdges, exact_blocks, runs
 
 MAX_PAIRS = 1 << 24  # state pairs beyond which the dense pair index is not used
 _MASK_LIMIT = 1 << 62  # letter masks that fit an int64 (one bit per declared name)
@@ -310,11 +310,7 @@ def flat_minimal(n: int, src: np.ndarray, tgt: np.ndarray, guards: list[Guard],
     pair_code = g_src * n_blocks + g_tgt
     by = np.argsort(pair_code, kind="stable")
     gs, gt, code_by = g_src[by], g_tgt[by], pair_code[by]
-    change = np.empty(len(by), dtype=bool)
-    change[:1] = True
-    np.not_equal(code_by[1:], code_by[:-1], out=change[1:])
-    heads = np.flatnonzero(change)
-    ends = np.append(heads[1:], len(by))
+    heads, ends = runs(code_by)
     edge_by = e[by]
     m_gid = edge_by[heads]  # guard of each merged edge: an index into pool
     pool = guards

@@ -18,6 +18,15 @@ _RNG = np.random.default_rng(20261216)
 _WEIGHTS = _RNG.integers(1, 2**63, size=5, dtype=np.uint64) | np.uint64(1)
 
 
+def runs(codes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The runs of equal values in a sorted array: each run's start and end (exclusive)."""
+    head = np.empty(len(codes), dtype=bool)
+    head[:1] = True
+    np.not_equal(codes[1:], codes[:-1], out=head[1:])
+    starts = np.flatnonzero(head)
+    return starts, np.append(starts[1:], len(codes))
+
+
 def _dense(keys: np.ndarray) -> tuple[np.ndarray, int]:
     uniq, inverse = np.unique(keys, return_inverse=True)
     return inverse.astype(np.int64).reshape(-1), len(uniq)
@@ -85,11 +94,7 @@ def exact_blocks(flat: FlatEdges, block: np.ndarray) -> np.ndarray:
         code = src * count + to_block
         order = np.argsort(code, kind="stable")
         s_src, s_blk, s_code = src[order], to_block[order], code[order]
-        first = np.empty(len(order), dtype=bool)
-        first[:1] = True
-        np.not_equal(s_code[1:], s_code[:-1], out=first[1:])
-        starts = np.flatnonzero(first)
-        ends = np.append(starts[1:], len(order))
+        starts, ends = runs(s_code)
         p_src, p_blk = s_src[starts], s_blk[starts]
         old = parent[p_blk]
         at_prev = np.searchsorted(prev_code, p_src * width + old)
