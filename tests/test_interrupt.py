@@ -15,7 +15,7 @@ import pytest
 from tests.conftest import EXAMPLES, ROOT
 
 
-@pytest.mark.parametrize("delay", [3.0, 8.0])
+@pytest.mark.parametrize("delay", [2.5, 5.0])
 def test_ctrl_c_exits_130_and_keeps_the_old_output(tmp_path: Path, delay: float) -> None:
     plot = tmp_path / "front.png"
     plot.write_bytes(b"old")
@@ -35,3 +35,19 @@ def test_ctrl_c_exits_130_and_keeps_the_old_output(tmp_path: Path, delay: float)
     assert "Traceback" not in err + out
     assert plot.read_bytes() == b"old"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["front.png"]
+
+
+def test_a_ctrl_c_after_the_work_is_ignored(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Once the command has finished, a late Ctrl-C (during interpreter shutdown, where Python
+    restores the default handler, which would kill the process) must not change its exit."""
+    from prefc.cli import core
+
+    monkeypatch.setattr(core, "app", lambda: sys.exit(0))
+    before = signal.getsignal(signal.SIGINT)
+    try:
+        with pytest.raises(SystemExit) as exc:
+            core.main()
+        assert exc.value.code == 0
+        assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN
+    finally:
+        signal.signal(signal.SIGINT, before)

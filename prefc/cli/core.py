@@ -325,6 +325,9 @@ def main() -> None:
     try:
         app()
     except SystemExit:
+        # the work is done and its outputs are written: a Ctrl-C while the interpreter
+        # shuts down (Python then restores the default handler) changes nothing
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
         raise
     except KeyboardInterrupt:
         sys.exit(130)
