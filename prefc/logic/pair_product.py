@@ -42,13 +42,10 @@ def pair_product(
     out_keys: list[list[Key]] | None = [] if with_keys else None
     sink = -1
     limits = current_limits()
-    max_states = limits.max_states if limits.max_states is not None else -1
-    max_edges = limits.max_edges if limits.max_edges is not None else -1
     n_edges = 0
     head = 0
     while head < len(comps):
-        if len(comps) > max_states >= 0 or n_edges > max_edges >= 0:
-            limits.check(len(comps), n_edges)
+        limits.check(len(comps), n_edges)
         qa, qb = comps[head]
         head += 1
         if head - 1 == sink:

@@ -322,13 +322,10 @@ def _progression_dfa(f: Formula, scratch: _Scratch, canonical: bool) -> sym.Symb
     accepting = [False]
     edges: list[sym.Edges] = []
     limits = current_limits()
-    max_states = limits.max_states if limits.max_states is not None else -1
-    max_edges = limits.max_edges if limits.max_edges is not None else -1
     n_edges = 0
     head = 0
     while head < len(states):
-        if len(states) > max_states >= 0 or n_edges > max_edges >= 0:
-            limits.check(len(states), n_edges)
+        limits.check(len(states), n_edges)
         state = states[head]
         head += 1
         row = []
