@@ -10,13 +10,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from prefc.mdp.codes import distinct
 from prefc.spec.model import Command
-
-
-def distinct_ints(a: np.ndarray) -> np.ndarray:
-    """The sorted distinct values of an int array."""
-    s = np.sort(a)
-    return s[np.concatenate([[True], s[1:] != s[:-1]])] if len(s) else s
 
 
 @dataclass
@@ -105,7 +100,7 @@ def gather_slots(cmds: list[Command], choice: np.ndarray, state: np.ndarray, per
     """One module's slots on the pairs: each pair's command's distribution at its state
     (padded with zero-probability slots to the module's most branches). ``whole``: the
     pairs of a command are all its states (the module synchronises with no other)."""
-    used = distinct_ints(choice)
+    used = distinct(choice)
     K = max(per_cmd[id(cmds[k])][2].P.shape[0] for k in used.tolist())
     n = len(state)
     if len(used) == 1:

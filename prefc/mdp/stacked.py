@@ -14,7 +14,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from prefc.mdp.combine import distinct_ints, joined_pairs
+from prefc.mdp.codes import distinct
+from prefc.mdp.combine import joined_pairs
 from prefc.mdp.tables import CommandList, CommandTable, StackTable
 from prefc.spec.model import Command
 from prefc.spec.values import Env
@@ -123,7 +124,7 @@ def _slots(ex: Expander, cmds: list[Command], st: StackTable | CommandList, key,
     n = len(state)
     P, D, E = np.zeros((K, n)), np.zeros((K, n), np.int64), np.zeros((K, n), bool)
     order = np.argsort(choice, kind="stable")
-    used = distinct_ints(choice)
+    used = distinct(choice)
     bounds = np.searchsorted(choice[order], np.append(used, used[-1] + 1))
     for i, c in enumerate(used.tolist()):
         sel = order[bounds[i]:bounds[i + 1]]
@@ -146,7 +147,7 @@ def _account(ex: Expander, cmds: list[Command], st: StackTable | CommandList,
              ) -> None:
     """The exactness accounting (or records) of each command used, as the command by
     command path makes it: its probabilities and the states where it is taken."""
-    used = distinct_ints(choice)
+    used = distinct(choice)
     bounds = np.searchsorted(choice, np.append(used, used[-1] + 1)) if whole else None
     for i, k in enumerate(used.tolist()):
         if bounds is not None:
