@@ -95,6 +95,7 @@ def joined_pairs(guards: list[np.ndarray], active: np.ndarray
         choice[j], rest = rest % sizes[j], rest // sizes[j]
     return state, choice, rank
 
+
 def gather_slots(cmds: list[Command], choice: np.ndarray, state: np.ndarray, per_cmd: dict,
                  record: list | None, whole: bool) -> Slots:
     """One module's slots on the pairs: each pair's command's distribution at its state
