@@ -304,3 +304,36 @@ def test_the_hashed_code_index_maps_every_code_it_was_given() -> None:
                                 np.array(list(ref)[:100])])
         assert index.lookup(probe).tolist() == [ref.get(c, -1) for c in probe.tolist()]
     assert 2 * len(ref) <= len(index.keys)
+
+
+# the first `[a]` command reads x and y (4503 valuations: more than a first table covers),
+# its guard only y: it starts with its guard tabulated and is tabulated whole later
+UPGRADE = """mdp { module m { x : [0..1500] init 0; y : [0..2] init 0;
+  [a] y = 0 -> (x'=min(x+1,1500)) & (y'=1);
+  [a] y = 1 -> (y'=0);
+  [b] true -> end; } }"""
+
+
+def test_a_guard_only_command_is_tabulated_whole_later(monkeypatch) -> None:
+    """A command of a CommandList with only its guard tabulated is tabulated whole once the
+    blocks met allow its 4503 valuations; the MDP stays the level explorer's and that of
+    the commands evaluated from their expressions."""
+    monkeypatch.setattr(explore_module, "FULL_SPACE_LIMIT", 0)  # blocks, not the space
+    upgraded = []
+    real = expand_module.build_table
+
+    def recording(model, cmd, var_ids, limit, reads):
+        table = real(model, cmd, var_ids, limit, reads)
+        if table is not None and table.guard.shape[0] == 4503:
+            upgraded.append(limit)
+        return table
+
+    monkeypatch.setattr(expand_module, "build_table", recording)
+    graph, ref = both(UPGRADE, monkeypatch)
+    assert upgraded and upgraded[0] > tables_module.TABLE_LIMIT
+    assert_same(graph, ref)
+    with monkeypatch.context() as m:
+        m.setattr(tables_module, "TABLE_AFTER", 10**9)
+        plain = build(UPGRADE, check_termination=False)
+    assert_same(graph, plain)
+    assert graph.n_states == 2 * 1500 + 2  # (0, 0), (x, 1) and (x, 0) for x = 1..1500, s⊥

@@ -135,14 +135,15 @@ class Expander:
     # -- codes <-> valuations
     def decode(self, codes: np.ndarray, extra: int = 0) -> np.ndarray:
         """The valuations (one row per state) of the codes ``codes``, and ``extra`` more
-        rows of -1 (s⊥)."""
+        rows of -1 (s⊥); column-major (Fortran order): each variable's column is contiguous,
+        and no transposing copy is made."""
         n, k = len(codes), len(self.mult)
         # filled one variable at a time, as rows of the transpose (columns of a row-major
         # array are strided: writing them costs several times more)
         out_t = np.empty((k, n + extra), dtype=np.int64)
         out_t[:, n:] = -1
         if not k:
-            return np.ascontiguousarray(out_t.T)
+            return out_t.T
         if self.space <= FLOAT_EXACT:  # float division is exact here, and much faster
             q, qq, rest = codes.astype(np.float64), np.empty(n), np.empty(n)
             for i in range(k - 1, -1, -1):
@@ -155,7 +156,7 @@ class Expander:
             for i in range(k - 1, -1, -1):
                 q, out_t[i, :n] = np.divmod(q, self.radix[i])
         out_t[:, :n] += self.lo[:, None]
-        return np.ascontiguousarray(out_t.T)
+        return out_t.T
 
     def decode_one(self, codes: np.ndarray, name: str) -> np.ndarray:
         """The column of variable ``name`` of the states ``codes``."""
@@ -314,9 +315,30 @@ class Expander:
                                lambda limit: build_table(self.m, cmd, None, limit, self.reads))
 
     def stack(self, mi: int, ai: int) -> StackTable | CommandList | None:
-        """Module ``mi``'s stacked table for action ``ai``, built after a few blocks."""
+        """Module ``mi``'s stacked table for action ``ai``, built after a few blocks; the
+        commands of a :class:`CommandList` with only their guards tabulated are tried again,
+        with the larger limits later blocks allow."""
+        got = self.stacks.get((mi, ai))
+        if isinstance(got, CommandList):
+            if any(isinstance(t, GuardTable) for t in got.tables):
+                self._upgrade(got, (mi, ai))
+            return got
         return self._tabulated(self.stacks, (mi, ai), lambda limit: build_stack(
             self.m, self.m.modules[mi].sync[ai], limit, reads=self.reads))
+
+    def _upgrade(self, got: CommandList, key: tuple[int, int]) -> None:
+        """Tabulate the guard-only commands of ``got`` whole, at the blocks :func:`retry`
+        names, where their variables have at most :func:`table_limit` valuations."""
+        uses = self.uses.get(key, 0) + 1
+        self.uses[key] = uses
+        if not retry(uses):
+            return
+        cmds = self.m.modules[key[0]].sync[key[1]]
+        for c, t in enumerate(got.tables):
+            if isinstance(t, GuardTable):
+                whole = build_table(self.m, cmds[c], None, table_limit(uses), self.reads)
+                if whole is not None:
+                    got.tables[c] = whole
 
     def reads(self, model: SymbolicModel, cmd: Command) -> set[int]:
         """The variables ``cmd`` reads or writes (:func:`read_variables`, once each)."""
