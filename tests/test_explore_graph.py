@@ -337,3 +337,35 @@ def test_a_guard_only_command_is_tabulated_whole_later(monkeypatch) -> None:
         plain = build(UPGRADE, check_termination=False)
     assert_same(graph, plain)
     assert graph.n_states == 2 * 1500 + 2  # (0, 0), (x, 1) and (x, 0) for x = 1..1500, s⊥
+
+
+def test_a_command_list_tabulated_whole_is_one_gather(monkeypatch) -> None:
+    """Once every command of a CommandList is tabulated whole, its tables are laid end to
+    end (one gather per block for the guards, one for the distributions): on PRISM's
+    zeroconf the MDP stays that of the commands evaluated from their expressions."""
+    import prefc.mdp.stacked as stacked_module
+
+    flats = []
+    real_flat = stacked_module.flat_tables
+
+    def recording(lst):
+        got = real_flat(lst)
+        if got is not None and all(got is not f for f in flats):
+            flats.append(got)
+        return got
+
+    defines = {"reset": "true", "N": "20", "K": "2", "err": "0"}
+    with monkeypatch.context() as m:
+        m.setattr(tables_module, "TABLE_AFTER", 10**9)
+        plain = compile_file(PRISM / "zeroconf.nm", Options(overrides=defines)).mdp
+    with monkeypatch.context() as m:
+        m.setattr(tables_module, "TABLE_AFTER", 0)
+        m.setattr(stacked_module, "flat_tables", recording)
+        real = tables_module.build_stack
+        m.setattr(expand_module, "build_stack", lambda model, cmds, limit, reads: real(
+            model, cmds, limit, False, reads))
+        flat = compile_file(PRISM / "zeroconf.nm", Options(overrides=defines)).mdp
+    assert len(flats) >= 2 and any(len(f.offsets) >= 2 for f in flats)
+    for f in flats:  # each command's table at its offset, padded to the most branches
+        assert f.P.shape[0] == f.guard.shape[0] and (f.P.sum(axis=1)[f.guard] > 0).all()
+    assert_same(flat, plain)

@@ -57,6 +57,12 @@ EXACT_VALUES_LIMIT = 256  # more distinct values of a probability in one block: 
 Record = tuple[Command, Branch | None, np.ndarray, np.ndarray | None]
 
 
+def _plain_probability(value: object) -> bool:
+    """Whether a constant probability needs no check per state (finite, not negative)."""
+    x = float(value)  # type: ignore[arg-type]
+    return math.isfinite(x) and x >= 0
+
+
 class Columns(dict):
     """A block's variable columns, each decoded from the state codes (or taken from the
     parent block's) the first time an expression reads it."""
@@ -209,6 +215,9 @@ class Expander:
         for k, br in enumerate(cmd.branches):
             if br.prob is None:
                 P[k] = 1.0
+            elif br.prob.is_const and _plain_probability(br.prob.const):
+                P[k] = float(br.prob.const)  # type: ignore[arg-type]
+                self.account(br, P[k], env, cmd, rows)
             else:
                 p, failed = self.eval(br.prob, env)
                 p = p.astype(np.float64, copy=False)
@@ -222,11 +231,14 @@ class Expander:
             if br.end:
                 E[k] = True
                 continue
+            used = P[k] > 0
             for up in br.updates:
                 var = self.m.variables[up.var]
-                used = P[k] > 0
                 new, failed = self.eval(up.value, env, used)
                 new = new.astype(np.int64, copy=False)
+                if failed is None and var.lo <= up.value.lo and up.value.hi <= var.hi:
+                    D[k] += (new - env.cols[var.name]) * var.mult  # in range: no check
+                    continue
                 bad = (new < var.lo) | (new > var.hi)
                 bad &= used if failed is None else used & ~failed
                 if bad.any():

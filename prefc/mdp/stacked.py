@@ -16,7 +16,7 @@ import numpy as np
 
 from prefc.mdp.codes import distinct
 from prefc.mdp.combine import joined_pairs
-from prefc.mdp.tables import CommandList, CommandTable, StackTable
+from prefc.mdp.tables import CommandList, CommandTable, FlatTables, StackTable, flat_tables
 from prefc.spec.model import Command
 from prefc.spec.values import Env
 
@@ -95,6 +95,12 @@ def _guards(ex: Expander, st: StackTable | CommandList, env: Env, active: np.nda
         if st.guard_bad is not None and (st.guard_bad[:, key] & active[None, :]).any():
             return None
         return key, st.guard[:, key] & active[None, :]
+    flat = flat_tables(st)
+    if flat is not None:
+        rows = _flat_rows(ex, st, flat, env)
+        if flat.guard_bad is not None and (flat.guard_bad[rows] & active[None, :]).any():
+            return None
+        return rows, flat.guard[rows] & active[None, :]
     keys = [ex.table_key(env, t) for t in st.tables]
     g = np.empty((len(keys), env.n), dtype=bool)
     for c, (t, k) in enumerate(zip(st.tables, keys, strict=True)):
@@ -104,10 +110,22 @@ def _guards(ex: Expander, st: StackTable | CommandList, env: Env, active: np.nda
     return keys, g
 
 
+def _flat_rows(ex: Expander, st: CommandList, flat: FlatTables, env: Env) -> np.ndarray:
+    """Each command's row in ``flat`` at each state of the block (commands x states)."""
+    ck = ("flat rows", id(flat))
+    got = env.cache.get(ck)
+    if got is None:
+        got = env.cache[ck] = np.stack([ex.table_key(env, t) for t in st.tables]) \
+            + flat.offsets[:, None]
+    return got
+
+
 def _bad(st: StackTable | CommandList, key, g: np.ndarray) -> bool:
     """Whether evaluating a command where it is enabled would report something."""
     if isinstance(st, StackTable):
         return st.bad is not None and bool((st.bad[:, key] & g).any())
+    if st.flat is not None:
+        return st.flat.bad is not None and bool((st.flat.bad[key] & g).any())
     return any(isinstance(t, CommandTable) and t.bad is not None and bool((t.bad[k] & g[c]).any())
                for c, (t, k) in enumerate(zip(st.tables, key, strict=True)))
 
@@ -120,6 +138,9 @@ def _slots(ex: Expander, cmds: list[Command], st: StackTable | CommandList, key,
     if isinstance(st, StackTable):
         rows = choice * st.guard.shape[1] + key[state]
         return st.P[rows].T, st.D[rows].T, st.E[rows].T
+    if st.flat is not None:
+        rows = key[choice, state]
+        return st.flat.P[rows].T, st.flat.D[rows].T, st.flat.E[rows].T
     K = max(len(c.branches) for c in cmds)
     n = len(state)
     P, D, E = np.zeros((K, n)), np.zeros((K, n), np.int64), np.zeros((K, n), bool)

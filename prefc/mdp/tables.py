@@ -265,6 +265,51 @@ class CommandList:
 
     tables: list[CommandTable | GuardTable]
     const: bool  # every probability is a constant
+    flat: FlatTables | None = None  # the tables end to end, once all are tabulated whole
+
+
+@dataclass
+class FlatTables:
+    """The whole tables of a :class:`CommandList` end to end (command ``c`` at valuation
+    ``s`` is row ``offsets[c] + s``), branches padded with zero-probability slots: a block
+    gathers every command's guard, or every pair's distribution, at once."""
+
+    offsets: np.ndarray  # int64 (C,)
+    guard: np.ndarray  # bool (R,)
+    guard_bad: np.ndarray | None  # bool (R,)
+    P: np.ndarray  # float64 (R, K)
+    D: np.ndarray  # int64 (R, K)
+    E: np.ndarray  # bool (R, K)
+    bad: np.ndarray | None  # bool (R,)
+
+
+def flat_tables(lst: CommandList) -> FlatTables | None:
+    """``lst``'s :class:`FlatTables` (built once), or None while a command has only its
+    guard tabulated."""
+    if lst.flat is not None:
+        return lst.flat
+    ts = [t for t in lst.tables if isinstance(t, CommandTable)]
+    if len(ts) < len(lst.tables):
+        return None
+    sizes = [t.guard.shape[0] for t in ts]
+    offsets = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.int64)
+    R, K = sum(sizes), max(t.P.shape[0] for t in ts)
+    P, D, E = np.zeros((R, K)), np.zeros((R, K), np.int64), np.zeros((R, K), bool)
+    for t, o, size in zip(ts, offsets.tolist(), sizes, strict=True):
+        k = t.P.shape[0]
+        P[o:o + size, :k], D[o:o + size, :k], E[o:o + size, :k] = t.P.T, t.D.T, t.E.T
+
+    def joined(parts: list[np.ndarray | None]) -> np.ndarray | None:
+        if all(x is None for x in parts):
+            return None
+        return np.concatenate([np.zeros(size, bool) if x is None else x
+                               for x, size in zip(parts, sizes, strict=True)])
+
+    lst.flat = FlatTables(offsets, np.concatenate([np.broadcast_to(t.guard, (size,))
+                                                   for t, size in zip(ts, sizes, strict=True)]),
+                          joined([t.guard_bad for t in ts]), P, D, E,
+                          joined([t.bad for t in ts]))
+    return lst.flat
 
 
 def _const(cmds: list[Command]) -> bool:
