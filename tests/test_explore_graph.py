@@ -369,3 +369,48 @@ def test_a_command_list_tabulated_whole_is_one_gather(monkeypatch) -> None:
     for f in flats:  # each command's table at its offset, padded to the most branches
         assert f.P.shape[0] == f.guard.shape[0] and (f.P.sum(axis=1)[f.guard] > 0).all()
     assert_same(flat, plain)
+
+
+def test_level_order_is_breadth_first_in_row_order() -> None:
+    """The level-by-level renumbering against a plain breadth-first search (a deque) on
+    random graphs with repeated successors, s⊥ entries (-1), unreachable states and empty
+    rows; and None past the level bound."""
+    from collections import deque
+
+    rng = np.random.default_rng(3)
+    for _ in range(30):
+        n = int(rng.integers(1, 300))
+        lengths = rng.integers(0, 5, n)
+        starts = np.concatenate([[0], np.cumsum(lengths)[:-1]]).astype(np.int64)
+        succ = rng.integers(-1, n, int(lengths.sum()))
+        order, seen, todo = [0], {0}, deque([0])
+        while todo:
+            s = todo.popleft()
+            for t in succ[starts[s]:starts[s] + lengths[s]].tolist():
+                if t >= 0 and t not in seen:
+                    seen.add(t)
+                    order.append(t)
+                    todo.append(t)
+        got = graph_module.level_order(starts, starts + lengths, succ, n + 1)
+        assert got is not None and got.tolist() == order
+    chain = np.arange(1, 11)  # 0 -> 1 -> ... -> 10: 11 levels
+    starts = np.arange(11)
+    assert graph_module.level_order(starts, starts + 1, np.append(chain, -1), 5) is None
+
+
+@pytest.mark.parametrize("text", [DEEP, WIDE, WALK, SYNC, VALUES])
+def test_the_renumbering_by_levels_gives_scipys_order(text, monkeypatch) -> None:
+    """The renumbering of a speculative exploration level by level (every model) and by one
+    search in scipy (none) give the same MDP, the level explorer's."""
+    mdps = []
+    for per_level in (0, 10**12):  # levels always allowed; never
+        with monkeypatch.context() as m:
+            if per_level:
+                m.setattr(graph_module, "BFS_ENTRIES_PER_LEVEL", per_level)
+            else:
+                m.setattr(graph_module, "level_order",
+                          lambda a, b, c, d, real=graph_module.level_order: real(a, b, c, 10**9))
+            mdps.append(build(text, check_termination=False))
+    assert_same(mdps[0], mdps[1])
+    _, ref = both(text, monkeypatch)
+    assert_same(mdps[0], ref)

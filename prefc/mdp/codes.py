@@ -91,3 +91,29 @@ def distinct(a: np.ndarray) -> np.ndarray:
     """The sorted distinct values (np.unique's hash path is slow on many distinct ints)."""
     s = np.sort(a)
     return s[np.concatenate([[True], s[1:] != s[:-1]])] if len(s) else s
+
+
+def level_order(starts: np.ndarray, ends: np.ndarray, succ: np.ndarray, max_levels: int
+                ) -> np.ndarray | None:
+    """The states reachable from state 0 in breadth-first order, one vectorised step per
+    level: state ``s``'s successors are ``succ[starts[s]:ends[s]]`` (-1: none), visited in
+    that order. None past ``max_levels`` levels (a deep graph: a step per level costs more
+    than one search in C)."""
+    n = len(starts)
+    seen = np.zeros(n, dtype=bool)
+    seen[0] = True
+    mark = np.zeros(n, dtype=np.int64)
+    frontier = np.zeros(1, dtype=np.int64)
+    levels = [frontier]
+    while len(frontier):
+        if len(levels) > max_levels:
+            return None
+        dst = succ[ranges(starts[frontier], ends[frontier] - starts[frontier])]
+        dst = dst[dst >= 0]
+        dst = dst[~seen[dst]]
+        pos = np.arange(len(dst))
+        mark[dst[::-1]] = pos[::-1]  # of repeated states, the first occurrence's position
+        frontier = dst[mark[dst] == pos]
+        seen[frontier] = True
+        levels.append(frontier)
+    return np.concatenate(levels)

@@ -77,14 +77,19 @@ def joined_pairs(guards: list[np.ndarray], active: np.ndarray
     if not len(state):
         return state, np.empty((len(sizes), 0), np.int64), state
     code = np.zeros(len(state), dtype=np.int64)
-    for g, size in zip(guards, sizes, strict=True):
-        at_state, at_cmd = np.nonzero(g.T)  # the enabled pairs, by state
-        per_state = np.bincount(at_state, minlength=n)
-        count = per_state[state]
-        first = (np.cumsum(per_state) - per_state)[state]
-        reps = np.repeat(np.arange(len(state)), count)
-        offset = np.arange(len(reps)) - np.repeat(np.cumsum(count) - count, count)
-        state, code = state[reps], code[reps] * size + at_cmd[first[reps] + offset]
+    at = [g[:, state] for g in guards]
+    if all((a.sum(axis=0) == 1).all() for a in at):  # one command per module and state
+        for a, size in zip(at, sizes, strict=True):
+            code = code * size + a.argmax(axis=0)
+    else:
+        for g, size in zip(guards, sizes, strict=True):
+            at_state, at_cmd = np.nonzero(g.T)  # the enabled pairs, by state
+            per_state = np.bincount(at_state, minlength=n)
+            count = per_state[state]
+            first = (np.cumsum(per_state) - per_state)[state]
+            reps = np.repeat(np.arange(len(state)), count)
+            offset = np.arange(len(reps)) - np.repeat(np.cumsum(count) - count, count)
+            state, code = state[reps], code[reps] * size + at_cmd[first[reps] + offset]
     order = np.lexsort((state, code))
     state, code = state[order], code[order]
     rank = np.cumsum(np.concatenate([[False], code[1:] != code[:-1]])) if len(code) \

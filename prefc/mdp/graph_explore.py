@@ -27,7 +27,7 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import breadth_first_order
 
 from prefc.base import progress
-from prefc.mdp.codes import CodeIndex, distinct, owners, ranges
+from prefc.mdp.codes import CodeIndex, distinct, level_order, owners, ranges
 from prefc.mdp.expand import EXACT_VALUES_LIMIT, Expander
 from prefc.spec.model import SymbolicModel
 from prefc.spec.values import EvalError
@@ -53,6 +53,8 @@ BLOCK_MARGIN = 4
 # states: expanding the space then costs at most what the batches so far did)
 FULL_SPACE_BATCH = 512
 FULL_SPACE_SPLIT = 4096  # a block of the whole space with a diagnostic is split to this size
+BFS_ENTRIES_PER_LEVEL = 100  # the renumbering steps level by level while each level stands
+# for at least this many states and entries (else one breadth-first search in scipy)
 
 
 class Fallback(Exception):
@@ -525,8 +527,15 @@ class GraphExplorer:
     def _bfs(self, row_ptr: np.ndarray, succ_all: np.ndarray) -> np.ndarray:
         """The reached states in BFS order from id 0, successors in row order."""
         n_ids = self.n_ids
+        r0, nr = self.row0[:n_ids], self.nrows[:n_ids]
+        # level by level while the levels are few for the states and entries (a wide
+        # graph); else (a deep one) one search in scipy
+        got = level_order(row_ptr[r0], row_ptr[r0 + nr], succ_all,
+                          (n_ids + len(succ_all)) // BFS_ENTRIES_PER_LEVEL)
+        if got is not None:
+            return got
         st = np.flatnonzero(self.reached[:n_ids])
-        r0, nr = self.row0[st], self.nrows[st]
+        r0, nr = r0[st], nr[st]
         e0, e1 = row_ptr[r0], row_ptr[r0 + nr]
         dst = succ_all[ranges(e0, e1 - e0)]
         owner = st[owners(e1 - e0)]
