@@ -402,15 +402,17 @@ def test_level_order_is_breadth_first_in_row_order() -> None:
 def test_the_renumbering_by_levels_gives_scipys_order(text, monkeypatch) -> None:
     """The renumbering of a speculative exploration level by level (every model) and by one
     search in scipy (none) give the same MDP, the level explorer's."""
-    mdps = []
-    for per_level in (0, 10**12):  # levels always allowed; never
+    mdps, calls = [], []
+    real = graph_module.level_order
+    for per_level in (0, 10**12):  # level by level always; never
         with monkeypatch.context() as m:
-            if per_level:
-                m.setattr(graph_module, "BFS_ENTRIES_PER_LEVEL", per_level)
-            else:
-                m.setattr(graph_module, "level_order",
-                          lambda a, b, c, d, real=graph_module.level_order: real(a, b, c, 10**9))
+            m.setattr(graph_module, "BFS_ENTRIES_PER_LEVEL", per_level)
+            m.setattr(graph_module, "level_order",
+                      lambda a, b, c, d: calls.append(real(a, b, c, d)) or calls[-1])
             mdps.append(build(text, check_termination=False))
+    # speculated: renumbered level by level the first time only, within the bound on the
+    # levels (batches and speculative states)
+    assert len(calls) == 1 and calls[0] is not None
     assert_same(mdps[0], mdps[1])
     _, ref = both(text, monkeypatch)
     assert_same(mdps[0], ref)

@@ -53,8 +53,8 @@ BLOCK_MARGIN = 4
 # states: expanding the space then costs at most what the batches so far did)
 FULL_SPACE_BATCH = 512
 FULL_SPACE_SPLIT = 4096  # a block of the whole space with a diagnostic is split to this size
-BFS_ENTRIES_PER_LEVEL = 100  # the renumbering steps level by level while each level stands
-# for at least this many states and entries (else one breadth-first search in scipy)
+BFS_ENTRIES_PER_LEVEL = 128  # the renumbering steps level by level if a bound on the levels
+# leaves at least this many states and entries per level (else one search in scipy)
 
 
 class Fallback(Exception):
@@ -232,6 +232,8 @@ class GraphExplorer:
         self.exactness = _Exactness(ex)
         self.rounds: dict[int, _Round] = {}
         self.n_rounds = 0
+        self.n_batches = 0  # batches of reached states expanded
+        self.n_speculative = 0  # states expanded ahead of being reached (a bound)
         self.budget = SPEC_START
         self.deltas = np.empty(0, dtype=np.int64)
         self.last_spec: np.ndarray | None = None
@@ -305,6 +307,8 @@ class GraphExplorer:
 
     def _expand(self, real: np.ndarray, spec: np.ndarray | None) -> None:
         batch = real if spec is None or not len(spec) else np.concatenate([real, spec])
+        self.n_batches += 1
+        self.n_speculative += len(batch) - len(real)
         ex = self.ex
         ex.record = record = []
         evaluated = ex.evaluated
@@ -398,6 +402,7 @@ class GraphExplorer:
                     block = np.concatenate([block, fresh.pop()])
             self.ex.record = record = []
             out = self.ex.expand(self.code[block])
+            self.n_speculative += len(block)
             if self.ex.found:
                 self.ex.found = False
                 if len(block) > step:
@@ -528,12 +533,14 @@ class GraphExplorer:
         """The reached states in BFS order from id 0, successors in row order."""
         n_ids = self.n_ids
         r0, nr = self.row0[:n_ids], self.nrows[:n_ids]
-        # level by level while the levels are few for the states and entries (a wide
-        # graph); else (a deep one) one search in scipy
-        got = level_order(row_ptr[r0], row_ptr[r0 + nr], succ_all,
-                          (n_ids + len(succ_all)) // BFS_ENTRIES_PER_LEVEL)
-        if got is not None:
-            return got
+        # a batch adds at most one level, a speculative state at most one more: level by
+        # level if that leaves the levels few for the states and entries (a wide graph),
+        # else (a deep one) one search in scipy
+        depth = self.n_batches + self.n_speculative
+        if depth * BFS_ENTRIES_PER_LEVEL <= n_ids + len(succ_all):
+            got = level_order(row_ptr[r0], row_ptr[r0 + nr], succ_all, depth + 1)
+            if got is not None:
+                return got
         st = np.flatnonzero(self.reached[:n_ids])
         r0, nr = r0[st], nr[st]
         e0, e1 = row_ptr[r0], row_ptr[r0 + nr]
