@@ -13,12 +13,17 @@ DIR`` (a checkout of the Quantitative Verification Benchmark Set, ``ahartmanns/q
 adds its MDPs of 10^4 to 10^6 states; more can be given as ``PATH[:NAME=VALUE,...]``:
 
     python benchmarks/bench_prism.py [--repeat 3] [--qvbs qcomp] [csma.3-2.prism]
+
+``--against DIR`` also times the prefc of another checkout (e.g. ``git worktree add --detach
+/tmp/old COMMIT``) on each model, in a second process alternating with this one, and prints
+its time and old/new (> 1: this checkout is faster).
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -73,6 +78,32 @@ def storm_build(path: str, defines: dict[str, str]):
     return stormpy.build_model(storm_program(path, defines))
 
 
+OTHER = """import sys, time
+sys.path[:0] = [sys.argv[1], sys.argv[1] + "/benchmarks", sys.argv[1] + "/tests"]
+from bench_prism import prefc_build, parse_arg
+for line in sys.stdin:
+    path, defines = parse_arg(line.strip())
+    t = time.perf_counter()
+    prefc_build(path, defines)
+    print(time.perf_counter() - t, flush=True)
+"""
+
+
+class Other:
+    """The prefc of another checkout, in a process of its own (its modules, not ours)."""
+
+    def __init__(self, root: str):
+        env = dict(os.environ, PYTHONPATH=root)
+        self.proc = subprocess.Popen([sys.executable, "-c", OTHER, root], env=env, text=True,
+                                     stdin=subprocess.PIPE, stdout=subprocess.PIPE)
+
+    def build(self, arg: str) -> float:
+        assert self.proc.stdin is not None and self.proc.stdout is not None
+        self.proc.stdin.write(arg + "\n")
+        self.proc.stdin.flush()
+        return float(self.proc.stdout.readline())
+
+
 def best(fn, repeat: int):
     """The best wall time, the best CPU time (seconds) and the result of ``fn``."""
     walls, cpus, out = [], [], None
@@ -103,7 +134,10 @@ def main() -> None:
     ap.add_argument("--baseline", action="store_true",
                     help="also time prefc without full-space expansion (the old explorer): "
                     "the column old/new")
+    ap.add_argument("--against", metavar="DIR",
+                    help="also time the prefc of the checkout DIR: the columns old s, old/new")
     args = ap.parse_args()
+    other = Other(args.against) if args.against else None
     models = [parse_arg(m) for m in args.models]
     if not args.no_default and not args.models:
         models += [(str(DATA / n), d) for n, d in DEFAULT]
@@ -112,10 +146,22 @@ def main() -> None:
     print(load())
     print(f"{'model':<34} {'states':>9} {'choices':>9} {'transitions':>11} "
           f"{'prefc s':>8} {'Storm s':>8} {'Storm/prefc':>11} {'CPU ratio':>9}"
-          + (f" {'old s':>8} {'old/new':>7}" if args.baseline else ""))
+          + (f" {'old s':>8} {'old/new':>7}" if args.baseline or other else ""))
     for path, defines in models:
-        tp, cp, mdp = best(lambda p=path, d=defines: prefc_build(p, d), args.repeat)
         extra = ""
+        if other is None:
+            tp, cp, mdp = best(lambda p=path, d=defines: prefc_build(p, d), args.repeat)
+        else:  # both warmed up, then alternating run by run
+            arg = path + ":" + ",".join(f"{k}={v}" for k, v in defines.items())
+            other.build(arg)
+            prefc_build(path, defines)
+            old, runs = [], []
+            for _ in range(args.repeat):
+                old.append(other.build(arg))
+                *wall_cpu, mdp = best(lambda p=path, d=defines: prefc_build(p, d), 1)
+                runs.append(wall_cpu)
+            tp, cp = min(w for w, _ in runs), min(c for _, c in runs)
+            extra = f" {min(old):>8.3f} {min(old) / tp:>7.2f}"
         if args.baseline:
             limit, explore_module.FULL_SPACE_LIMIT = explore_module.FULL_SPACE_LIMIT, 0
             to, _, _ = best(lambda p=path, d=defines: prefc_build(p, d), args.repeat)
