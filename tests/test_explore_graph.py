@@ -416,3 +416,61 @@ def test_the_renumbering_by_levels_gives_scipys_order(text, monkeypatch) -> None
     assert_same(mdps[0], mdps[1])
     _, ref = both(text, monkeypatch)
     assert_same(mdps[0], ref)
+
+
+# reached only deep in a chain: a constant negative probability (no longer evaluated per
+# state when it is a plain one); an update whose bounds may leave the range (checked) next
+# to one whose bounds cannot (not checked per state)
+CHECKED = """mdp { module m { x : [0..400] init 0; y : [0..400] init 0;
+  [a] x < 400 -> 0.5:(x'=x+1) & (y'=x) + 0.5:(x'=x+1);
+  [b] x = 300 -> -0.5:(y'=0) + 1.5:(y'=1);
+  [c] x >= 350 -> (y'=y+60);
+  [d] true -> end; } }"""
+NEGATIVE = CHECKED.replace("(y'=y+60)", "(y'=min(y+60, 400))")
+RANGE = CHECKED.replace("-0.5:(y'=0) + 1.5:(y'=1)", "0.5:(y'=0) + 0.5:(y'=1)")
+
+
+@pytest.mark.parametrize("tabulate", [False, True])
+@pytest.mark.parametrize(("text", "code", "where"), [
+    (NEGATIVE, "E0503", "x=300"), (RANGE, "E0504", "`y` would become")])
+def test_checks_skipped_per_state_still_report_at_reachable_valuations(
+        text, code, where, tabulate, monkeypatch) -> None:
+    """E0503 (a constant negative probability) and E0504 (y + 60 beyond 400) are reported at
+    the reachable valuations the level explorer names, from expressions and from tables;
+    `(y'=x)` cannot leave y's range and is not checked per state: with both problems
+    removed the MDP is the level explorer's."""
+    monkeypatch.setattr(tables_module, "TABLE_AFTER", 0 if tabulate else 10**9)
+    got = rendered(text, monkeypatch, False)
+    assert got == rendered(text, monkeypatch, True)
+    assert len(got) == 1 and code in got[0] and where in got[0]
+    fixed = NEGATIVE.replace("-0.5:(y'=0) + 1.5:(y'=1)", "0.5:(y'=0) + 0.5:(y'=1)")
+    assert rendered(fixed, monkeypatch, False) == []
+    graph, ref = both(fixed, monkeypatch)
+    assert_same(graph, ref)
+
+
+def test_joined_pairs_with_one_command_per_state_as_with_several() -> None:
+    """The enabled pairs of synchronising modules, where each module has one enabled
+    command per state (no repeats) and where some have several, against itertools."""
+    import itertools
+
+    from prefc.mdp.combine import joined_pairs
+
+    rng = np.random.default_rng(5)
+    for trial in range(60):
+        n, sizes = int(rng.integers(1, 40)), rng.integers(1, 4, int(rng.integers(2, 4)))
+        if trial % 2:  # one command per module and state (or none)
+            guards = []
+            for size in sizes:
+                pick = rng.integers(-1, size, n)
+                guards.append(np.array([pick == c for c in range(size)]))
+        else:
+            guards = [rng.random((int(size), n)) < 0.4 for size in sizes]
+        active = rng.random(n) < 0.9
+        want = [(combo, s) for combo in itertools.product(*(range(int(k)) for k in sizes))
+                for s in range(n)
+                if active[s] and all(g[c, s] for g, c in zip(guards, combo, strict=True))]
+        state, choice, rank = joined_pairs(guards, active)
+        assert [(tuple(choice[:, i].tolist()), int(state[i])) for i in range(len(state))] == want
+        combos = [c for c, _ in want]
+        assert rank.tolist() == [sorted(set(combos)).index(c) for c in combos]
