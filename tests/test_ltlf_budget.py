@@ -5,10 +5,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 from typer.testing import CliRunner
 
 from prefc.cli import app
+from prefc.logic import cubes
 from prefc.logic import symbolic as sym
 from prefc.logic.alphabet import powerset_alphabet
 from prefc.logic.budget import TranslationTooLarge, current_limits, translation_limits
@@ -84,7 +86,8 @@ def test_pair_product_stops_at_the_edge_limit() -> None:
 
 
 def test_flat_product_stops_at_the_edge_limit(monkeypatch) -> None:
-    f = gfand(10)  # its last product runs on edge arrays
+    f = gfand(10)  # its last product runs on edge arrays (BDD guards: no cube rows)
+    monkeypatch.setattr(sym, "CUBES_UP_TO", -1)
     d = ltlf_to_symbolic(f)
     sizes: list[int] = []
 
@@ -102,6 +105,31 @@ def test_flat_product_stops_at_the_edge_limit(monkeypatch) -> None:
     assert got.value.what == "edges" and got.value.size >= largest
     with translation_limits(None, largest):
         assert ltlf_to_symbolic(f).edges == d.edges
+
+
+@pytest.mark.parametrize("text", ["G p1 & F p2 & F p3 & F p4 & F p5 & F p6 & F p7 & F p8 & F p9",
+                                  "G (F a & F b & F c & F d) & (a U (b | X[!] c))"])
+def test_cube_product_stops_at_the_edge_limit(monkeypatch, text: str) -> None:
+    f = read_formula(text)
+    d = ltlf_to_symbolic(f)
+    monkeypatch.setattr(sym, "FLAT_FROM", 0)  # every product of two on cube rows
+    sizes: list[int] = []
+    product = cubes.product
+
+    def spy(*args, **kwargs):
+        p = product(*args, **kwargs)
+        code = p.src * (len(p.comps) + 1) + p.tgt
+        sizes.append(len(np.unique(code)))  # its guarded edges: distinct (source, target)
+        return p
+
+    monkeypatch.setattr(cubes, "product", spy)
+    assert ltlf_to_symbolic(f).same_as(d)
+    largest = max(sizes)
+    with translation_limits(None, largest - 1), pytest.raises(TranslationTooLarge) as got:
+        ltlf_to_symbolic(f)
+    assert got.value.what == "edges" and got.value.size >= largest
+    with translation_limits(None, largest):
+        assert ltlf_to_symbolic(f).same_as(d)
 
 
 def test_the_pdfa_of_guards_stops_at_its_edge_limit(tmp_path: Path) -> None:

@@ -16,6 +16,7 @@ from functools import cached_property
 
 import numpy as np
 
+from prefc.logic import cubes
 from prefc.logic.alphabet import Letter, letter_sort_key
 from prefc.logic.budget import current_limits
 from prefc.logic.dfa import DFA, minimize
@@ -27,6 +28,7 @@ from prefc.logic.partition import FlatEdges, exact_blocks
 Edges = tuple[tuple[int, Guard], ...]  # (target, guard) per edge of one state
 VECTORISED_FROM = 2_000  # edges from which minimisation refines all states at once
 FLAT_FROM = 20_000  # edge pairs (|E_a|·|E_b|) from which a product runs on edge arrays
+CUBES_UP_TO = cubes.MAX_ATOMS  # atoms up to which those run on cube rows (prefc.logic.cubes)
 
 
 @dataclass(frozen=True, eq=False)
@@ -34,7 +36,7 @@ class SymbolicDFA:
     """A complete DFA whose edges carry guards; ``edges[q]`` lists ``(target, guard)``."""
 
     atoms: tuple[str, ...]
-    edges: tuple[Edges, ...]
+    edges: Sequence[Edges]  # a tuple, or cube rows built into tuples on first access
     accepting: np.ndarray  # bool (n_states,)
     initial: int = 0
     space: GuardSpace = SPACE
@@ -45,6 +47,8 @@ class SymbolicDFA:
 
     @property
     def n_edges(self) -> int:
+        if isinstance(self.edges, cubes.LazyEdges):
+            return self.edges.n_edges
         return sum(len(e) for e in self.edges)
 
     def step(self, q: int, letter: Letter) -> int:
@@ -395,6 +399,10 @@ def combine(dfas: Sequence[SymbolicDFA], op: Callable[[np.ndarray], np.ndarray],
     letter_keys = None
     if len(dfas) == 2:
         a, b = dfas
+        if a.n_edges * b.n_edges >= FLAT_FROM:
+            got = _cube_combine(a, b, op, deciding, canonical)
+            if got is not None:
+                return got
         stop_a, stop_b = ((sinks(a, deciding), sinks(b, deciding)) if deciding is not None
                           else (frozenset(), frozenset()))
         disjoint = set(a.atoms).isdisjoint(b.atoms)
@@ -418,6 +426,37 @@ def combine(dfas: Sequence[SymbolicDFA], op: Callable[[np.ndarray], np.ndarray],
     atoms = sorted({a for d in dfas for a in d.atoms})
     return minimize_symbolic(atoms, edges, acc.tolist(), len(edges) - 1, space,
                              canonical=canonical, letter_keys=letter_keys)
+
+
+def _cube_form(d: SymbolicDFA) -> cubes.CubeEdges | None:
+    if isinstance(d.edges, cubes.LazyEdges):
+        return d.edges.cubes
+    return cubes.from_guards(d.edges, d.atoms, d.space)
+
+
+def _cube_combine(a: SymbolicDFA, b: SymbolicDFA, op: Callable[[np.ndarray], np.ndarray],
+                  deciding: bool | None, canonical: bool) -> SymbolicDFA | None:
+    """``combine`` of two large DFAs on cube rows (``prefc.logic.cubes``); None over more
+    than ``cubes.MAX_ATOMS`` atoms or too many state pairs."""
+    atoms = tuple(sorted(set(a.atoms) | set(b.atoms)))
+    if len(atoms) > CUBES_UP_TO or a.n_states * b.n_states > cubes.MAX_PAIRS:
+        return None
+    ca, cb = _cube_form(a), _cube_form(b)
+    if ca is None or cb is None:
+        return None
+    stop_a, stop_b = ((ca.sinks(a.accepting, deciding), cb.sinks(b.accepting, deciding))
+                      if deciding is not None else (frozenset(), frozenset()))
+    p = cubes.product(ca, cb, a.initial, b.initial, stop_a, stop_b, atoms)
+    if p is None:
+        return None
+    acc_cols = np.stack([a.accepting[p.comps[:, 0]], b.accepting[p.comps[:, 1]]], axis=1)
+    acc = np.concatenate([np.asarray(op(acc_cols), dtype=bool), [False]])
+    n = len(p.comps)
+    of0 = np.flatnonzero(p.src == 0)  # a fresh initial state for the empty word
+    src = np.r_[p.src, np.full(len(of0), n, dtype=np.int64)]
+    tgt, pos, neg = (np.r_[x, x[of0]] for x in (p.tgt, p.pos, p.neg))
+    q, reps = cubes.minimal(n + 1, src, tgt, pos, neg, acc, n, atoms, canonical)
+    return SymbolicDFA(atoms, cubes.LazyEdges(q, a.space), acc[reps], 0, a.space)
 
 
 def _flat_combine(a: SymbolicDFA, b: SymbolicDFA, op: Callable[[np.ndarray], np.ndarray],

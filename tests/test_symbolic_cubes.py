@@ -1,0 +1,105 @@
+"""Large products on cube rows (``prefc.logic.cubes``) against the BDD-guarded products and
+the explicit translation: the same minimal canonical DFAs, guards built only on demand."""
+
+from __future__ import annotations
+
+from contextlib import contextmanager
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+
+from prefc.logic import cubes
+from prefc.logic import symbolic as sym
+from prefc.logic.alphabet import powerset_alphabet
+from prefc.logic.budget import TranslationTooLarge, translation_limits
+from prefc.logic.families import gfand, read_formula
+from prefc.logic.progression import ltlf_to_dfa_by_letters
+from prefc.logic.symbolic_progression import ltlf_to_symbolic
+from tests.test_symbolic import formula_and_atoms
+
+
+@contextmanager
+def products(on_cubes: bool):
+    """Every product of two DFAs on arrays, however small: on cube rows or on BDDs."""
+    old = sym.FLAT_FROM, sym.CUBES_UP_TO
+    sym.FLAT_FROM, sym.CUBES_UP_TO = 0, (cubes.MAX_ATOMS if on_cubes else -1)
+    try:
+        yield
+    finally:
+        sym.FLAT_FROM, sym.CUBES_UP_TO = old
+
+
+@settings(max_examples=150, deadline=None)
+@given(formula_and_atoms(), formula_and_atoms())
+def test_boolean_operations_on_cubes_are_the_bdd_ones(c1, c2) -> None:
+    (f, a1), (g, a2) = c1, c2
+    sf, sg = ltlf_to_symbolic(f, a1), ltlf_to_symbolic(g, a2)
+    for op in (sym.intersection, sym.union, sym.iff):
+        with products(on_cubes=False):
+            want = op(sf, sg)
+        with products(on_cubes=True):
+            got = op(sf, sg)
+            loose = op(sf, sg, canonical=False)
+        assert isinstance(got.edges, cubes.LazyEdges)
+        assert got.n_edges == want.n_edges  # counted on the rows, before any guard exists
+        assert got.same_as(want), (str(f), str(g), op.__name__)
+        assert loose.n_states == want.n_states
+        assert sym.equivalent(loose, want)
+
+
+@settings(max_examples=150, deadline=None)
+@given(case=formula_and_atoms())
+def test_translation_on_cubes_is_the_explicit_one(case) -> None:
+    f, atoms = case
+    with products(on_cubes=True):
+        got = ltlf_to_symbolic(f, atoms)
+    alphabet = powerset_alphabet(atoms)
+    assert sym.to_explicit(got, alphabet).same_as(ltlf_to_dfa_by_letters(f, alphabet)), str(f)
+    assert got.same_as(ltlf_to_symbolic(f, atoms))
+
+
+@pytest.mark.parametrize("n", [5, 8, 10])
+def test_gfand_on_cubes(n: int) -> None:
+    with products(on_cubes=False):
+        want = ltlf_to_symbolic(gfand(n))
+    with products(on_cubes=True):
+        got = ltlf_to_symbolic(gfand(n))
+    assert isinstance(got.edges, cubes.LazyEdges)
+    assert got.n_states == 2 ** (n - 1) + 1
+    assert got.n_edges == 3 ** (n - 1) + 2 ** (n - 1) + 1 == want.n_edges
+    assert got.edges.cubes.n_edges() == got.n_edges
+    assert got.same_as(want)
+
+
+def test_a_hash_that_merges_everything_is_corrected_exactly(monkeypatch) -> None:
+    """Every state the same hash: each wrong merge is found by the exact check."""
+    f = read_formula("(a U b) & G (c -> X[!] d) & F (a & !c) & (F b | G !d)")
+    with products(on_cubes=False):
+        want = ltlf_to_symbolic(f)
+
+    def blind(pos, neg, n_atoms):
+        return [np.zeros(len(pos), dtype=np.uint64) for _ in cubes._PRIMES]
+
+    monkeypatch.setattr(cubes, "_row_weights", blind)
+    with products(on_cubes=True):
+        got = ltlf_to_symbolic(f)
+    assert got.same_as(want)
+
+
+def test_exact_function_check() -> None:
+    """Two disjoint complete DNFs over {a, b} (a is bit 1): a → 0, !a → 1, split differently."""
+    one = (np.array([0, 1]), np.array([2, 0]), np.array([0, 2]))  # a; !a
+    two = (np.array([0, 1, 1]), np.array([2, 1, 0]), np.array([0, 2, 3]))  # a; !a&b; !a&!b
+    assert cubes._same_function(one, two)
+    other = (np.array([0, 1, 0]), np.array([2, 1, 0]), np.array([0, 2, 3]))
+    assert not cubes._same_function(one, other)
+
+
+def test_the_limits_stop_a_product_on_cubes() -> None:
+    with translation_limits(10_000, 1_000), pytest.raises(TranslationTooLarge) as err:
+        ltlf_to_symbolic(gfand(10))
+    assert err.value.what == "edges"
+    with translation_limits(100, None), pytest.raises(TranslationTooLarge) as err:
+        ltlf_to_symbolic(gfand(10))
+    assert err.value.what == "states"
