@@ -113,6 +113,8 @@ def test_cube_product_stops_at_the_edge_limit(monkeypatch, text: str) -> None:
     f = read_formula(text)
     d = ltlf_to_symbolic(f)
     monkeypatch.setattr(sym, "FLAT_FROM", 0)  # every product of two on cube rows
+    monkeypatch.setattr(sym, "CUBES_PER_EDGE", float("inf"))
+    monkeypatch.setattr(sym, "CUBES_SHARED", float("inf"))
     sizes: list[int] = []
     product = cubes.product
 

@@ -22,12 +22,13 @@ from tests.test_symbolic import formula_and_atoms
 @contextmanager
 def products(on_cubes: bool):
     """Every product of two DFAs on arrays, however small: on cube rows or on BDDs."""
-    old = sym.FLAT_FROM, sym.CUBES_UP_TO
+    old = sym.FLAT_FROM, sym.CUBES_UP_TO, sym.CUBES_PER_EDGE, sym.CUBES_SHARED
     sym.FLAT_FROM, sym.CUBES_UP_TO = 0, (cubes.MAX_ATOMS if on_cubes else -1)
+    sym.CUBES_PER_EDGE = sym.CUBES_SHARED = float("inf")
     try:
         yield
     finally:
-        sym.FLAT_FROM, sym.CUBES_UP_TO = old
+        sym.FLAT_FROM, sym.CUBES_UP_TO, sym.CUBES_PER_EDGE, sym.CUBES_SHARED = old
 
 
 @settings(max_examples=150, deadline=None)
@@ -103,3 +104,20 @@ def test_the_limits_stop_a_product_on_cubes() -> None:
     with translation_limits(100, None), pytest.raises(TranslationTooLarge) as err:
         ltlf_to_symbolic(gfand(10))
     assert err.value.what == "states"
+
+
+@pytest.mark.parametrize("text", ["G p1 & F p2 & F p3 & F p4 & F p5 & F p6",
+                                  "G (F a & F b) & (a U (b | X[!] c)) & G (c -> F !a)"])
+def test_product_rows_come_by_source(monkeypatch, text: str) -> None:
+    rows = []
+    product = cubes.product
+
+    def spy(*args, **kwargs):
+        p = product(*args, **kwargs)
+        rows.append(p.src)
+        return p
+
+    monkeypatch.setattr(cubes, "product", spy)
+    with products(on_cubes=True):
+        ltlf_to_symbolic(read_formula(text))
+    assert rows and all((np.diff(src) >= 0).all() for src in rows)

@@ -183,22 +183,25 @@ def product(a: CubeEdges, b: CubeEdges, a_initial: int, b_initial: int,
             ) -> CubeProduct | None:
     """The reachable synchronous product, a BFS layer at a time; states with a component in
     ``stop_a``/``stop_b`` are one sink (see ``product_reach_symbolic``). None where the
-    dense pair index would be too large."""
+    dense pair index would be too large. The rows come out by source: a layer's states
+    are numbered in order, and a row of ``a`` into the sink pairs with one true row."""
     na, nb = a.n, b.n
     if na * nb > MAX_PAIRS:
         return None
     A, B = _Csr(a, atoms), _Csr(b, atoms)
+    true_row = len(B.tgt)  # the one row an a-row into the sink pairs with
+    b_tgt = np.r_[B.tgt, -1]
+    b_pos, b_neg, b_head = np.r_[B.pos, 0], np.r_[B.neg, 0], np.r_[B.head, True]
     disjoint = not set(a.atoms) & set(b.atoms)
     a_stop = np.zeros(na, dtype=bool)
     a_stop[list(stop_a)] = True
-    b_stop = np.zeros(nb, dtype=bool)
-    b_stop[list(stop_b)] = True
+    b_stop = np.zeros(nb + 1, dtype=bool)  # the last: the true row's
+    b_stop[[*stop_b, nb]] = True
     index = np.full(na * nb, -1, dtype=np.int64)
     slot = np.zeros(na * nb, dtype=np.int64)
     state_slot = np.zeros(na * nb + 1, dtype=np.int64)
     n_pairs = A.n_edges * B.n_edges
     pair_slot = np.zeros(n_pairs, dtype=np.int64) if n_pairs <= MAX_PAIRS else None
-    disjoint = not set(a.atoms) & set(b.atoms)
     code0 = a_initial * nb + b_initial
     index[code0] = 0
     codes = [np.array([code0], dtype=np.int64)]
@@ -212,49 +215,47 @@ def product(a: CubeEdges, b: CubeEdges, a_initial: int, b_initial: int,
         qa, qb = frontier // nb, frontier % nb
         ia, own = _ranges(A.start[qa], A.count[qa])
         sunk_a = a_stop[A.tgt[ia]]
-        ia_on, own_on = ia[~sunk_a], own[~sunk_a]
-        ib, k = _ranges(B.start[qb[own_on]], B.count[qb[own_on]])
-        pa, powner = ia_on[k], own_on[k]
-        pos = A.pos[pa] | B.pos[ib]
-        neg = A.neg[pa] | B.neg[ib]
-        live = (pos & neg) == 0
-        pa, ib, powner, pos, neg = pa[live], ib[live], powner[live], pos[live], neg[live]
-        tb = B.tgt[ib]
-        sunk = b_stop[tb]
+        b_start = np.where(sunk_a, true_row, B.start[qb[own]])
+        ib, k = _ranges(b_start, np.where(sunk_a, 1, B.count[qb[own]]))
+        pa, powner = ia[k], own[k]
+        pos = A.pos[pa] | b_pos[ib]
+        neg = A.neg[pa] | b_neg[ib]
+        if not disjoint:
+            live = (pos & neg) == 0
+            pa, ib, powner, pos, neg = pa[live], ib[live], powner[live], pos[live], neg[live]
+        tb = b_tgt[ib]
+        sunk = b_stop[tb]  # the true row's target, -1, is the last entry
         tcode = A.tgt[pa] * nb + tb
-        if sink < 0 and (sunk_a.any() or sunk.any()):
+        if sink < 0 and sunk.any():
             sink = n_known
             n_known += 1
-        frontier = _first_of_each(tcode[~sunk], slot)
+        stay = ~sunk
+        frontier = _first_of_each(tcode[stay], slot)
         frontier = frontier[index[frontier] < 0]
         index[frontier] = np.arange(n_known, n_known + len(frontier))
         n_known += len(frontier)
         codes.append(frontier)
-        ptgt = np.where(sunk, sink, index[tcode])
-        row_src = np.concatenate([fid[own[sunk_a]], fid[powner]])
-        row_tgt = np.concatenate([np.full(int(sunk_a.sum()), sink, np.int64), ptgt])
-        row_pos = np.concatenate([A.pos[ia[sunk_a]], pos])
-        row_neg = np.concatenate([A.neg[ia[sunk_a]], neg])
-        parts.append((row_src, row_tgt, row_pos, row_neg))
-        # edges: the pairs of first rows (their edges' first) that meet, or all distinct
-        # pairs over shared atoms, and one into the sink per state that has one
+        row_src = fid[powner]
+        parts.append((row_src, np.where(sunk, sink, index[tcode]), pos, neg))
+        # edges: the pairs of their edges' first rows, or (over shared atoms) the distinct
+        # pairs of edges that meet, and one into the sink per state that has one
         if disjoint:
-            n_edges += int(np.count_nonzero(A.head[pa[~sunk]] & B.head[ib[~sunk]]))
-        else:  # an edge of each component gives one product edge
-            pair = A.edge[pa[~sunk]] * B.n_edges + B.edge[ib[~sunk]]
+            n_edges += int(np.count_nonzero(A.head[pa[stay]] & b_head[ib[stay]]))
+        else:
+            pair = A.edge[pa[stay]] * B.n_edges + B.edge[ib[stay]]
             n_edges += len(_first_of_each(pair, pair_slot))
-        n_edges += len(_first_of_each(row_src[row_tgt == sink], state_slot))
+        n_edges += len(_first_of_each(row_src[sunk], state_slot))
     limits.check(n_known, n_edges + (sink >= 0))  # with the sink's loop
     comp_codes = np.concatenate(codes)
     comps = np.stack([comp_codes // nb, comp_codes % nb], axis=1)
+    src, tgt, pos, neg = (np.concatenate([p[i] for p in parts]) for i in range(4))
     if sink >= 0:  # the sink: a deciding component state with the other's initial
         first = (min(stop_a), b_initial) if stop_a else (a_initial, min(stop_b))
         comps = np.insert(comps, sink, first, axis=0)
-        parts.append((np.array([sink]), np.array([sink]), np.zeros(1, np.int64),
-                      np.zeros(1, np.int64)))
-    src, tgt, pos, neg = (np.concatenate([p[i] for p in parts]) for i in range(4))
-    order = np.argsort(src, kind="stable")
-    return CubeProduct(comps, src[order], tgt[order], pos[order], neg[order])
+        at = int(np.searchsorted(src, sink))
+        src, tgt = np.insert(src, at, sink), np.insert(tgt, at, sink)
+        pos, neg = np.insert(pos, at, 0), np.insert(neg, at, 0)
+    return CubeProduct(comps, src, tgt, pos, neg)
 
 
 # --------------------------------------------------------------------------------------------
@@ -333,8 +334,20 @@ def _same_function(rows_a: tuple[np.ndarray, ...], rows_b: tuple[np.ndarray, ...
     return True
 
 
+def _sorted_rows(owner: np.ndarray, blk: np.ndarray, pos: np.ndarray, neg: np.ndarray,
+                 n_owners: int, n_blocks: int, n_atoms: int) -> np.ndarray:
+    """The order of rows by (owner, block, pos, neg): one packed key where it fits."""
+    lits = pos << n_atoms | neg if 2 * n_atoms <= 62 else None
+    if lits is not None:
+        width = 2 * n_atoms
+        if n_owners.bit_length() + n_blocks.bit_length() + width <= 62:
+            return np.argsort((owner * n_blocks + blk) << width | lits)
+        return np.lexsort((lits, owner * n_blocks + blk))
+    return np.lexsort((neg, pos, blk, owner))
+
+
 def _unconfirmed(block: np.ndarray, src: np.ndarray, tgt: np.ndarray, pos: np.ndarray,
-                 neg: np.ndarray, src_start: np.ndarray) -> np.ndarray:
+                 neg: np.ndarray, src_start: np.ndarray, n_atoms: int) -> np.ndarray:
     """States whose function letter → block differs from their block's first member's."""
     n = len(block)
     _, first = np.unique(block, return_index=True)
@@ -349,7 +362,7 @@ def _unconfirmed(block: np.ndarray, src: np.ndarray, tgt: np.ndarray, pos: np.nd
     if len(cand):  # the rows of the candidates and their reps, each state's sorted
         states = np.unique(np.r_[cand, rep[cand]])
         at, owner = _ranges(src_start[states], count[states])
-        o = np.lexsort((neg[at], pos[at], blk[at], owner))
+        o = _sorted_rows(owner, blk[at], pos[at], neg[at], len(states), n, n_atoms)
         s_at = at[o]  # sorted rows, in the states' ranges: position of a state's k-th row
         where = np.full(n, -1, dtype=np.int64)
         where[states] = np.r_[0, np.cumsum(count[states])[:-1]]
@@ -381,7 +394,7 @@ def minimal(n: int, src: np.ndarray, tgt: np.ndarray, pos: np.ndarray, neg: np.n
     block = _dense(np.asarray(output))
     while True:
         block = _refine(block, src_start, tgt, weights)
-        wrong = _unconfirmed(block, src, tgt, pos, neg, src_start)
+        wrong = _unconfirmed(block, src, tgt, pos, neg, src_start, len(atoms))
         if not len(wrong):
             break
         # a hash collision: in each block, the states unlike its first member become one
@@ -399,18 +412,30 @@ def _quotient(block: np.ndarray, src: np.ndarray, tgt: np.ndarray, pos: np.ndarr
     present, first = np.unique(block, return_index=True)
     rep = np.zeros(n_blocks, dtype=np.int64)
     rep[present] = first
-    e = np.flatnonzero(rep[block[src]] == src)  # the rows of the representatives
-    r_src, r_tgt = block[src[e]], block[tgt[e]]
-    by = np.argsort(r_src * n_blocks + r_tgt, kind="stable")  # rows by edge
-    r_src, r_tgt, r_pos, r_neg = r_src[by], r_tgt[by], pos[e][by], neg[e][by]
-    heads, ends = runs(r_src * n_blocks + r_tgt)
+    if n_blocks == len(block):
+        r_src, r_tgt, r_pos, r_neg = block[src], block[tgt], pos, neg
+    else:
+        e = np.flatnonzero(rep[block[src]] == src)  # the rows of the representatives
+        r_src, r_tgt, r_pos, r_neg = block[src[e]], block[tgt[e]], pos[e], neg[e]
+    code = r_src * n_blocks + r_tgt
+    by = np.argsort(code)  # rows by edge (in any order within one)
+    code, r_src, r_tgt, r_pos, r_neg = code[by], r_src[by], r_tgt[by], r_pos[by], r_neg[by]
+    heads, ends = runs(code)
     m_src, m_tgt = r_src[heads], r_tgt[heads]
     if canonical:  # an edge's least letter: its rows' least (fewest atoms, larger mask)
         size = np.bitwise_count(r_pos).astype(np.int64)
-        m_size = np.minimum.reduceat(size, heads)
-        least = size == np.repeat(m_size, ends - heads)
-        m_mask = np.maximum.reduceat(np.where(least, r_pos, -1), heads)
-        edge_order = np.lexsort((-m_mask, m_src * 64 + m_size))
+        if len(heads) == len(code):  # one row per edge
+            m_size, m_mask = size, r_pos
+        else:
+            m_size = np.minimum.reduceat(size, heads)
+            least = size == np.repeat(m_size, ends - heads)
+            m_mask = np.maximum.reduceat(np.where(least, r_pos, -1), heads)
+        width = len(atoms)
+        if n_blocks.bit_length() + 6 + width <= 62:  # one packed key
+            edge_order = np.argsort(((m_src * 64 + m_size) << width) + ((1 << width) - 1
+                                                                         - m_mask))
+        else:
+            edge_order = np.lexsort((-m_mask, m_src * 64 + m_size))
     else:
         edge_order = np.argsort(m_src, kind="stable")
     m_src, m_tgt = m_src[edge_order], m_tgt[edge_order]
@@ -435,7 +460,10 @@ def _quotient(block: np.ndarray, src: np.ndarray, tgt: np.ndarray, pos: np.ndarr
     blocks_in_order = np.concatenate(order)
     edges_at, _ = _ranges(edge_start[blocks_in_order],
                           edge_start[blocks_in_order + 1] - edge_start[blocks_in_order])
-    rows_at, row_edge = _ranges(e_head[edges_at], e_len[edges_at])
+    if len(heads) == len(code):
+        rows_at, row_edge = e_head[edges_at], np.arange(len(edges_at))
+    else:
+        rows_at, row_edge = _ranges(e_head[edges_at], e_len[edges_at])
     out = CubeEdges(len(blocks_in_order), atoms, new_id[m_src[edges_at]][row_edge],
                     new_id[r_tgt[rows_at]], r_pos[rows_at], r_neg[rows_at])
     return out, rep[blocks_in_order]

@@ -29,6 +29,8 @@ Edges = tuple[tuple[int, Guard], ...]  # (target, guard) per edge of one state
 VECTORISED_FROM = 2_000  # edges from which minimisation refines all states at once
 FLAT_FROM = 20_000  # edge pairs (|E_a|·|E_b|) from which a product runs on edge arrays
 CUBES_UP_TO = cubes.MAX_ATOMS  # atoms up to which those run on cube rows (prefc.logic.cubes)
+CUBES_PER_EDGE = 5.0  # row pairs per edge pair up to which they do (bench_ltlf.py: random)
+CUBES_SHARED = 1 / 3  # and the share of atoms both have: most row pairs of more do not meet
 
 
 @dataclass(frozen=True, eq=False)
@@ -439,11 +441,15 @@ def _cube_combine(a: SymbolicDFA, b: SymbolicDFA, op: Callable[[np.ndarray], np.
     """``combine`` of two large DFAs on cube rows (``prefc.logic.cubes``); None over more
     than ``cubes.MAX_ATOMS`` atoms or too many state pairs."""
     atoms = tuple(sorted(set(a.atoms) | set(b.atoms)))
-    if len(atoms) > CUBES_UP_TO or a.n_states * b.n_states > cubes.MAX_PAIRS:
+    shared = len(set(a.atoms) & set(b.atoms))
+    if (len(atoms) > CUBES_UP_TO or a.n_states * b.n_states > cubes.MAX_PAIRS
+            or shared > CUBES_SHARED * len(atoms)):
         return None
     ca, cb = _cube_form(a), _cube_form(b)
     if ca is None or cb is None:
         return None
+    if len(ca.src) * len(cb.src) > CUBES_PER_EDGE * a.n_edges * b.n_edges:
+        return None  # guards of many cubes: fewer BDD conjunctions than row pairs
     stop_a, stop_b = ((ca.sinks(a.accepting, deciding), cb.sinks(b.accepting, deciding))
                       if deciding is not None else (frozenset(), frozenset()))
     p = cubes.product(ca, cb, a.initial, b.initial, stop_a, stop_b, atoms)
