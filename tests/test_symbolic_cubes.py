@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 
-from prefc.logic import cubes
+from prefc.logic import cube_partition, cubes
 from prefc.logic import symbolic as sym
 from prefc.logic.alphabet import powerset_alphabet
 from prefc.logic.budget import TranslationTooLarge, translation_limits
@@ -74,15 +74,11 @@ def test_gfand_on_cubes(n: int) -> None:
 
 
 def test_a_hash_that_merges_everything_is_corrected_exactly(monkeypatch) -> None:
-    """Every state the same hash: each wrong merge is found by the exact check."""
+    """No split by hash at all: the exact check finds every wrong merge."""
     f = read_formula("(a U b) & G (c -> X[!] d) & F (a & !c) & (F b | G !d)")
     with products(on_cubes=False):
         want = ltlf_to_symbolic(f)
-
-    def blind(pos, neg, n_atoms):
-        return [np.zeros(len(pos), dtype=np.uint64) for _ in cubes._PRIMES]
-
-    monkeypatch.setattr(cubes, "_row_weights", blind)
+    monkeypatch.setattr(cube_partition, "_refine", lambda block, *args: block)
     with products(on_cubes=True):
         got = ltlf_to_symbolic(f)
     assert got.same_as(want)
@@ -92,9 +88,9 @@ def test_exact_function_check() -> None:
     """Two disjoint complete DNFs over {a, b} (a is bit 1): a → 0, !a → 1, split differently."""
     one = (np.array([0, 1]), np.array([2, 0]), np.array([0, 2]))  # a; !a
     two = (np.array([0, 1, 1]), np.array([2, 1, 0]), np.array([0, 2, 3]))  # a; !a&b; !a&!b
-    assert cubes._same_function(one, two)
+    assert cube_partition.same_function(one, two)
     other = (np.array([0, 1, 0]), np.array([2, 1, 0]), np.array([0, 2, 3]))
-    assert not cubes._same_function(one, other)
+    assert not cube_partition.same_function(one, other)
 
 
 def test_the_limits_stop_a_product_on_cubes() -> None:

@@ -29,13 +29,12 @@ from typing import Any
 import numpy as np
 
 from prefc.logic.budget import current_limits
+from prefc.logic.cube_partition import Rows, cube_weights, literal_weights, ranges
+from prefc.logic.cube_partition import minimal as minimal_rows
 from prefc.logic.guards import Guard, GuardSpace
-from prefc.logic.partition import runs
 
 MAX_ATOMS = 62  # atoms a cube mask holds (int64, sign bit unused)
 MAX_PAIRS = 1 << 26  # state pairs beyond which the dense pair index is not used
-_PRIMES = np.array([4294967291, 4294967279], dtype=np.uint64)
-_RNG = np.random.default_rng(20261216)
 
 
 @dataclass(frozen=True, eq=False)
@@ -160,13 +159,6 @@ class _Csr:
         self.neg = remapped(c.neg, c.atoms, onto)
 
 
-def _ranges(start: np.ndarray, count: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    total = int(count.sum())
-    owner = np.repeat(np.arange(len(count), dtype=np.int64), count)
-    offset = np.arange(total, dtype=np.int64) - np.repeat(np.cumsum(count) - count, count)
-    return start[owner] + offset, owner
-
-
 @dataclass
 class CubeProduct:
     """A reachable product: component states per product state and its rows (by source)."""
@@ -213,10 +205,10 @@ def product(a: CubeEdges, b: CubeEdges, a_initial: int, b_initial: int,
         limits.check(n_known, n_edges)
         fid = index[frontier]
         qa, qb = frontier // nb, frontier % nb
-        ia, own = _ranges(A.start[qa], A.count[qa])
+        ia, own = ranges(A.start[qa], A.count[qa])
         sunk_a = a_stop[A.tgt[ia]]
         b_start = np.where(sunk_a, true_row, B.start[qb[own]])
-        ib, k = _ranges(b_start, np.where(sunk_a, 1, B.count[qb[own]]))
+        ib, k = ranges(b_start, np.where(sunk_a, 1, B.count[qb[own]]))
         pa, powner = ia[k], own[k]
         pos = A.pos[pa] | b_pos[ib]
         neg = A.neg[pa] | b_neg[ib]
@@ -258,215 +250,21 @@ def product(a: CubeEdges, b: CubeEdges, a_initial: int, b_initial: int,
     return CubeProduct(comps, src, tgt, pos, neg)
 
 
-# --------------------------------------------------------------------------------------------
-# Minimisation
-# --------------------------------------------------------------------------------------------
-
-
-def _weight_tables(n_atoms: int) -> list[np.ndarray]:
-    """Per prime, per byte of the masks, the table (pos byte · 256 + neg byte) → the
-    product of the byte's literal weights (x if true, y if false, x + y if free)."""
-    tables = []
-    for p in _PRIMES.tolist():
-        x = _RNG.integers(1, p, size=n_atoms).astype(object)
-        y = _RNG.integers(1, p, size=n_atoms).astype(object)
-        per_byte = []
-        for lo in range(0, n_atoms, 8):
-            bits = list(range(lo, min(lo + 8, n_atoms)))
-            idx = np.arange(1 << 16)
-            pb, nb = idx >> 8, idx & 255
-            t = np.ones(1 << 16, dtype=np.uint64)
-            for j, bit in enumerate(bits):
-                i = n_atoms - 1 - bit  # the atom of mask bit ``bit``
-                on, off = (pb >> j) & 1, (nb >> j) & 1
-                f = np.where(on & off, 0, np.where(on, int(x[i]), np.where(
-                    off, int(y[i]), int((x[i] + y[i]) % p)))).astype(np.uint64)
-                t = (t * f) % np.uint64(p)
-            per_byte.append(t)
-        tables.append(per_byte)
-    return tables
-
-
-def _row_weights(pos: np.ndarray, neg: np.ndarray, n_atoms: int) -> list[np.ndarray]:
-    out = []
-    for prime, per_byte in zip(_PRIMES, _weight_tables(n_atoms), strict=True):
-        w = np.ones(len(pos), dtype=np.uint64)
-        for k, table in enumerate(per_byte):
-            code = ((pos >> (8 * k)) & 255) * 256 + ((neg >> (8 * k)) & 255)
-            w = (w * table[code]) % prime
-        out.append(w)
-    return out
-
-
-def _dense(keys: np.ndarray) -> np.ndarray:
-    return np.unique(keys, return_inverse=True)[1].reshape(-1).astype(np.int64)
-
-
-def _refine(block: np.ndarray, src_start: np.ndarray, tgt: np.ndarray,
-            weights: list[np.ndarray]) -> np.ndarray:
-    """Rounds of regrouping by the hash of letter → block until no block splits."""
-    count = int(block.max()) + 1
-    while True:
-        hashes = []
-        for prime, w in zip(_PRIMES, weights, strict=True):
-            r = _RNG.integers(1, int(prime), size=count, dtype=np.uint64)
-            val = (r[block[tgt]] * w) % prime
-            hashes.append(np.add.reduceat(val, src_start) % prime)
-        key = (hashes[0] << np.uint64(32)) | hashes[1]
-        new = _dense(block * (1 << 40) + _dense(key))  # < 2^23 blocks, < 2^40 hashes
-        new_count = int(new.max()) + 1
-        if new_count == count:
-            return block
-        block, count = new, new_count
-
-
-def _same_function(rows_a: tuple[np.ndarray, ...], rows_b: tuple[np.ndarray, ...]) -> bool:
-    """Exact: two complete disjoint DNFs (block, pos, neg) give every letter one block."""
-    blk_a, pos_a, neg_a = rows_a
-    blk_b, pos_b, neg_b = rows_b
-    step = max(1, (1 << 22) // max(1, len(blk_b)))
-    for lo in range(0, len(blk_a), step):
-        sl = slice(lo, lo + step)
-        meet = (((pos_a[sl, None] & neg_b[None, :]) == 0)
-                & ((neg_a[sl, None] & pos_b[None, :]) == 0))
-        if (meet & (blk_a[sl, None] != blk_b[None, :])).any():
-            return False
-    return True
-
-
-def _sorted_rows(owner: np.ndarray, blk: np.ndarray, pos: np.ndarray, neg: np.ndarray,
-                 n_owners: int, n_blocks: int, n_atoms: int) -> np.ndarray:
-    """The order of rows by (owner, block, pos, neg): one packed key where it fits."""
-    lits = pos << n_atoms | neg if 2 * n_atoms <= 62 else None
-    if lits is not None:
-        width = 2 * n_atoms
-        if n_owners.bit_length() + n_blocks.bit_length() + width <= 62:
-            return np.argsort((owner * n_blocks + blk) << width | lits)
-        return np.lexsort((lits, owner * n_blocks + blk))
-    return np.lexsort((neg, pos, blk, owner))
-
-
-def _unconfirmed(block: np.ndarray, src: np.ndarray, tgt: np.ndarray, pos: np.ndarray,
-                 neg: np.ndarray, src_start: np.ndarray, n_atoms: int) -> np.ndarray:
-    """States whose function letter → block differs from their block's first member's."""
-    n = len(block)
-    _, first = np.unique(block, return_index=True)
-    rep = first[block]
-    multi = rep != np.arange(n)
-    if not multi.any():
-        return np.zeros(0, dtype=np.int64)
-    count = np.diff(np.r_[src_start, len(src)])
-    bad = np.flatnonzero(multi & (count != count[rep])).tolist()
-    cand = np.flatnonzero(multi & (count == count[rep]))
-    blk = block[tgt]
-    if len(cand):  # the rows of the candidates and their reps, each state's sorted
-        states = np.unique(np.r_[cand, rep[cand]])
-        at, owner = _ranges(src_start[states], count[states])
-        o = _sorted_rows(owner, blk[at], pos[at], neg[at], len(states), n, n_atoms)
-        s_at = at[o]  # sorted rows, in the states' ranges: position of a state's k-th row
-        where = np.full(n, -1, dtype=np.int64)
-        where[states] = np.r_[0, np.cumsum(count[states])[:-1]]
-        c_at, c_owner = _ranges(where[cand], count[cand])
-        r_at = where[rep[cand]][c_owner] + (c_at - where[cand][c_owner])
-        mine, theirs = s_at[c_at], s_at[r_at]
-        differs = ((blk[mine] != blk[theirs]) | (pos[mine] != pos[theirs])
-                   | (neg[mine] != neg[theirs]))
-        bad += np.unique(cand[c_owner[differs]]).tolist()
-    wrong = []
-    for s in bad:
-        r = int(rep[s])
-        lo_s, hi_s, lo_r, hi_r = src_start[s], src_start[s] + count[s], src_start[r], \
-            src_start[r] + count[r]
-        if not _same_function((blk[lo_s:hi_s], pos[lo_s:hi_s], neg[lo_s:hi_s]),
-                              (blk[lo_r:hi_r], pos[lo_r:hi_r], neg[lo_r:hi_r])):
-            wrong.append(s)
-    return np.asarray(wrong, dtype=np.int64)
+def cube_rows(pos: np.ndarray, neg: np.ndarray, n_atoms: int) -> Rows:
+    """Cube rows as ``prefc.logic.cube_partition`` minimises them."""
+    return Rows(cube_weights(pos, neg, n_atoms, literal_weights(n_atoms)), (pos, neg),
+                n_atoms, np.bitwise_count(pos).astype(np.int64), pos, n_atoms,
+                lambda idx: (pos[idx], neg[idx], np.arange(len(idx))))
 
 
 def minimal(n: int, src: np.ndarray, tgt: np.ndarray, pos: np.ndarray, neg: np.ndarray,
             output: np.ndarray, initial: int, atoms: tuple[str, ...], canonical: bool
             ) -> tuple[CubeEdges, np.ndarray]:
-    """Minimise (Moore, on ``output``; rows by source) and number the quotient in BFS
-    order, canonically if asked (a state's targets by their least letters); returns the
-    quotient and one original state per new state."""
-    src_start = np.searchsorted(src, np.arange(n))
-    weights = _row_weights(pos, neg, len(atoms))
-    block = _dense(np.asarray(output))
-    while True:
-        block = _refine(block, src_start, tgt, weights)
-        wrong = _unconfirmed(block, src, tgt, pos, neg, src_start, len(atoms))
-        if not len(wrong):
-            break
-        # a hash collision: in each block, the states unlike its first member become one
-        # new block (a true distinction: the partition stays coarser than the minimal
-        # one), and the rounds go on
-        block = block.copy()
-        block[wrong] = block.max() + 1 + _dense(block[wrong])
-    return _quotient(block, src, tgt, pos, neg, initial, atoms, canonical)
-
-
-def _quotient(block: np.ndarray, src: np.ndarray, tgt: np.ndarray, pos: np.ndarray,
-              neg: np.ndarray, initial: int, atoms: tuple[str, ...], canonical: bool
-              ) -> tuple[CubeEdges, np.ndarray]:
-    n_blocks = int(block.max()) + 1
-    present, first = np.unique(block, return_index=True)
-    rep = np.zeros(n_blocks, dtype=np.int64)
-    rep[present] = first
-    if n_blocks == len(block):
-        r_src, r_tgt, r_pos, r_neg = block[src], block[tgt], pos, neg
-    else:
-        e = np.flatnonzero(rep[block[src]] == src)  # the rows of the representatives
-        r_src, r_tgt, r_pos, r_neg = block[src[e]], block[tgt[e]], pos[e], neg[e]
-    code = r_src * n_blocks + r_tgt
-    by = np.argsort(code)  # rows by edge (in any order within one)
-    code, r_src, r_tgt, r_pos, r_neg = code[by], r_src[by], r_tgt[by], r_pos[by], r_neg[by]
-    heads, ends = runs(code)
-    m_src, m_tgt = r_src[heads], r_tgt[heads]
-    if canonical:  # an edge's least letter: its rows' least (fewest atoms, larger mask)
-        size = np.bitwise_count(r_pos).astype(np.int64)
-        if len(heads) == len(code):  # one row per edge
-            m_size, m_mask = size, r_pos
-        else:
-            m_size = np.minimum.reduceat(size, heads)
-            least = size == np.repeat(m_size, ends - heads)
-            m_mask = np.maximum.reduceat(np.where(least, r_pos, -1), heads)
-        width = len(atoms)
-        if n_blocks.bit_length() + 6 + width <= 62:  # one packed key
-            edge_order = np.argsort(((m_src * 64 + m_size) << width) + ((1 << width) - 1
-                                                                         - m_mask))
-        else:
-            edge_order = np.lexsort((-m_mask, m_src * 64 + m_size))
-    else:
-        edge_order = np.argsort(m_src, kind="stable")
-    m_src, m_tgt = m_src[edge_order], m_tgt[edge_order]
-    e_head, e_len = heads[edge_order], (ends - heads)[edge_order]
-    edge_start = np.searchsorted(m_src, np.arange(n_blocks + 1))
-    new_id = np.full(n_blocks, -1, dtype=np.int64)
-    root = int(block[initial])
-    new_id[root] = 0
-    order = [np.array([root], dtype=np.int64)]
-    frontier, count = order[0], 1
-    while len(frontier):
-        idx, _ = _ranges(edge_start[frontier], edge_start[frontier + 1] - edge_start[frontier])
-        seen = m_tgt[idx]
-        fresh = seen[new_id[seen] < 0]
-        if not len(fresh):
-            break
-        uniq, first_at = np.unique(fresh, return_index=True)
-        frontier = uniq[np.argsort(first_at, kind="stable")]
-        new_id[frontier] = np.arange(count, count + len(frontier))
-        count += len(frontier)
-        order.append(frontier)
-    blocks_in_order = np.concatenate(order)
-    edges_at, _ = _ranges(edge_start[blocks_in_order],
-                          edge_start[blocks_in_order + 1] - edge_start[blocks_in_order])
-    if len(heads) == len(code):
-        rows_at, row_edge = e_head[edges_at], np.arange(len(edges_at))
-    else:
-        rows_at, row_edge = _ranges(e_head[edges_at], e_len[edges_at])
-    out = CubeEdges(len(blocks_in_order), atoms, new_id[m_src[edges_at]][row_edge],
-                    new_id[r_tgt[rows_at]], r_pos[rows_at], r_neg[rows_at])
-    return out, rep[blocks_in_order]
+    """The minimal quotient of cube rows (``prefc.logic.cube_partition.minimal``) and one
+    original state per new state."""
+    q = minimal_rows(n, src, tgt, cube_rows(pos, neg, len(atoms)), output, initial,
+                     canonical)
+    return CubeEdges(q.n, atoms, q.src, q.tgt, pos[q.rows], neg[q.rows]), q.reps
 
 
 class LazyEdges(Sequence):
