@@ -10,7 +10,7 @@ import pytest
 from typer.testing import CliRunner
 
 from prefc.cli import app
-from prefc.logic import cubes
+from prefc.logic import cube_pairs, cubes
 from prefc.logic import symbolic as sym
 from prefc.logic.alphabet import powerset_alphabet
 from prefc.logic.budget import TranslationTooLarge, current_limits, translation_limits
@@ -116,15 +116,14 @@ def test_cube_product_stops_at_the_edge_limit(monkeypatch, text: str) -> None:
     monkeypatch.setattr(sym, "CUBES_PER_EDGE", float("inf"))
     monkeypatch.setattr(sym, "CUBES_SHARED", float("inf"))
     sizes: list[int] = []
-    product = cubes.product
+    for module, name in ((cubes, "product"), (cube_pairs, "pair_product")):
+        def spy(*args, _product=module.__dict__[name], **kwargs):
+            p = _product(*args, **kwargs)
+            code = p.src * (len(p.comps) + 1) + p.tgt
+            sizes.append(len(np.unique(code)))  # guarded edges: distinct (source, target)
+            return p
 
-    def spy(*args, **kwargs):
-        p = product(*args, **kwargs)
-        code = p.src * (len(p.comps) + 1) + p.tgt
-        sizes.append(len(np.unique(code)))  # its guarded edges: distinct (source, target)
-        return p
-
-    monkeypatch.setattr(cubes, "product", spy)
+        monkeypatch.setattr(module, name, spy)
     assert ltlf_to_symbolic(f).same_as(d)
     largest = max(sizes)
     with translation_limits(None, largest - 1), pytest.raises(TranslationTooLarge) as got:

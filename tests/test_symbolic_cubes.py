@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 
-from prefc.logic import cube_partition, cubes
+from prefc.logic import cube_pairs, cube_partition, cubes
 from prefc.logic import symbolic as sym
 from prefc.logic.alphabet import powerset_alphabet
 from prefc.logic.budget import TranslationTooLarge, translation_limits
@@ -106,14 +106,27 @@ def test_the_limits_stop_a_product_on_cubes() -> None:
                                   "G (F a & F b) & (a U (b | X[!] c)) & G (c -> F !a)"])
 def test_product_rows_come_by_source(monkeypatch, text: str) -> None:
     rows = []
-    product = cubes.product
+    for module, name in ((cubes, "product"), (cube_pairs, "pair_product")):
+        def spy(*args, _product=module.__dict__[name], **kwargs):
+            p = _product(*args, **kwargs)
+            rows.append(p.src)
+            return p
 
-    def spy(*args, **kwargs):
-        p = product(*args, **kwargs)
-        rows.append(p.src)
-        return p
-
-    monkeypatch.setattr(cubes, "product", spy)
+        monkeypatch.setattr(module, name, spy)
     with products(on_cubes=True):
         ltlf_to_symbolic(read_formula(text))
     assert rows and all((np.diff(src) >= 0).all() for src in rows)
+
+
+def test_disjoint_atoms_keep_a_row_per_pair_of_edges() -> None:
+    """GFand: conjuncts over disjoint atoms; a shared atom: rows of cubes."""
+    with products(on_cubes=True):
+        d = ltlf_to_symbolic(gfand(7))
+        shared = ltlf_to_symbolic(read_formula("G (F a & F b) & (a U (b | X[!] c)) & F !a"))
+    assert isinstance(d.edges.source, cube_pairs.PairEdges)
+    assert isinstance(shared.edges.source, cubes.CubeEdges)
+    cube_form = sym.SymbolicDFA(d.atoms, cubes.LazyEdges(d.edges.cubes, d.space),
+                                d.accepting, d.initial, d.space)
+    assert cube_form.same_as(d)  # the cubes of the pairs are their guards
+    with products(on_cubes=False):
+        assert d.same_as(ltlf_to_symbolic(gfand(7)))

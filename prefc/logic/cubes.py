@@ -89,11 +89,6 @@ class CubeEdges:
                 last = (s, t)
         return [tuple(r) for r in out]
 
-    def sinks(self, accepting: np.ndarray, value: bool) -> frozenset[int]:
-        """States whose every row loops, with acceptance ``value``."""
-        leaves = np.bincount(self.src[self.tgt != self.src], minlength=self.n)
-        return frozenset(np.flatnonzero((leaves == 0) & (accepting == value)).tolist())
-
 
 def from_guards(edges: Sequence[Sequence[tuple[int, Guard]]], atoms: Sequence[str],
                 space: GuardSpace) -> CubeEdges | None:
@@ -134,7 +129,7 @@ def remapped(masks: np.ndarray, atoms: Sequence[str], onto: Sequence[str]) -> np
     return out
 
 
-def _first_of_each(codes: np.ndarray, slot: np.ndarray | None) -> np.ndarray:
+def first_of_each(codes: np.ndarray, slot: np.ndarray | None) -> np.ndarray:
     """The distinct values of ``codes``, without sorting (``slot``: scratch indexed by
     them, or None to size one)."""
     if not len(codes):
@@ -222,7 +217,7 @@ def product(a: CubeEdges, b: CubeEdges, a_initial: int, b_initial: int,
             sink = n_known
             n_known += 1
         stay = ~sunk
-        frontier = _first_of_each(tcode[stay], slot)
+        frontier = first_of_each(tcode[stay], slot)
         frontier = frontier[index[frontier] < 0]
         index[frontier] = np.arange(n_known, n_known + len(frontier))
         n_known += len(frontier)
@@ -235,8 +230,8 @@ def product(a: CubeEdges, b: CubeEdges, a_initial: int, b_initial: int,
             n_edges += int(np.count_nonzero(A.head[pa[stay]] & b_head[ib[stay]]))
         else:
             pair = A.edge[pa[stay]] * B.n_edges + B.edge[ib[stay]]
-            n_edges += len(_first_of_each(pair, pair_slot))
-        n_edges += len(_first_of_each(row_src[sunk], state_slot))
+            n_edges += len(first_of_each(pair, pair_slot))
+        n_edges += len(first_of_each(row_src[sunk], state_slot))
     limits.check(n_known, n_edges + (sink >= 0))  # with the sink's loop
     comp_codes = np.concatenate(codes)
     comps = np.stack([comp_codes // nb, comp_codes % nb], axis=1)
@@ -268,29 +263,41 @@ def minimal(n: int, src: np.ndarray, tgt: np.ndarray, pos: np.ndarray, neg: np.n
 
 
 class LazyEdges(Sequence):
-    """The per-state ``(target, guard)`` tuples of cube rows, built on first access."""
+    """The per-state ``(target, guard)`` tuples of compact edges (``CubeEdges``, or pair
+    rows of ``prefc.logic.cube_pairs``), built on first access."""
 
-    def __init__(self, cubes: CubeEdges, space: GuardSpace) -> None:
-        self.cubes = cubes
+    def __init__(self, source: Any, space: GuardSpace) -> None:
+        self.source = source
         self.space = space
         self._built: list[Any] | None = None
         self._n_edges: int | None = None
 
+    @property
+    def cubes(self) -> CubeEdges:
+        """The edges as cube rows."""
+        return self.source if isinstance(self.source, CubeEdges) else self.source.expanded
+
+    def sinks(self, accepting: np.ndarray, value: bool) -> frozenset[int]:
+        """States whose every edge loops, with acceptance ``value``."""
+        s = self.source
+        leaves = np.bincount(s.src[s.tgt != s.src], minlength=s.n)
+        return frozenset(np.flatnonzero((leaves == 0) & (accepting == value)).tolist())
+
     def __len__(self) -> int:
-        return self.cubes.n
+        return self.source.n
 
     def __getitem__(self, i: Any) -> Any:
         if self._built is None:
-            self._built = self.cubes.materialise(self.space)
+            self._built = self.source.materialise(self.space)
         return self._built[i]
 
     def __iter__(self) -> Any:
         if self._built is None:
-            self._built = self.cubes.materialise(self.space)
+            self._built = self.source.materialise(self.space)
         return iter(self._built)
 
     @property
     def n_edges(self) -> int:
         if self._n_edges is None:
-            self._n_edges = self.cubes.n_edges()
+            self._n_edges = self.source.n_edges()
         return self._n_edges

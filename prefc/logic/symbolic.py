@@ -16,7 +16,7 @@ from functools import cached_property
 
 import numpy as np
 
-from prefc.logic import cubes
+from prefc.logic import cube_pairs, cubes
 from prefc.logic.alphabet import Letter, letter_sort_key
 from prefc.logic.budget import current_limits
 from prefc.logic.dfa import DFA, minimize
@@ -438,8 +438,9 @@ def _cube_form(d: SymbolicDFA) -> cubes.CubeEdges | None:
 
 def _cube_combine(a: SymbolicDFA, b: SymbolicDFA, op: Callable[[np.ndarray], np.ndarray],
                   deciding: bool | None, canonical: bool) -> SymbolicDFA | None:
-    """``combine`` of two large DFAs on cube rows (``prefc.logic.cubes``); None over more
-    than ``cubes.MAX_ATOMS`` atoms or too many state pairs."""
+    """``combine`` of two large DFAs on compact rows: one per pair of edges over disjoint
+    atoms (``prefc.logic.cube_pairs``), else one per pair of cubes (``prefc.logic.cubes``);
+    None over more than ``CUBES_UP_TO`` atoms, too many state pairs or where BDDs pay."""
     atoms = tuple(sorted(set(a.atoms) | set(b.atoms)))
     shared = len(set(a.atoms) & set(b.atoms))
     if (len(atoms) > CUBES_UP_TO or a.n_states * b.n_states > cubes.MAX_PAIRS
@@ -448,11 +449,12 @@ def _cube_combine(a: SymbolicDFA, b: SymbolicDFA, op: Callable[[np.ndarray], np.
     ca, cb = _cube_form(a), _cube_form(b)
     if ca is None or cb is None:
         return None
-    if len(ca.src) * len(cb.src) > CUBES_PER_EDGE * a.n_edges * b.n_edges:
+    if shared and len(ca.src) * len(cb.src) > CUBES_PER_EDGE * a.n_edges * b.n_edges:
         return None  # guards of many cubes: fewer BDD conjunctions than row pairs
-    stop_a, stop_b = ((ca.sinks(a.accepting, deciding), cb.sinks(b.accepting, deciding))
-                      if deciding is not None else (frozenset(), frozenset()))
-    p = cubes.product(ca, cb, a.initial, b.initial, stop_a, stop_b, atoms)
+    stop_a, stop_b = ((sinks(a, deciding), sinks(b, deciding)) if deciding is not None
+                      else (frozenset(), frozenset()))
+    p = (cube_pairs.pair_product if not shared else cubes.product)(
+        ca, cb, a.initial, b.initial, stop_a, stop_b, atoms)
     if p is None:
         return None
     acc_cols = np.stack([a.accepting[p.comps[:, 0]], b.accepting[p.comps[:, 1]]], axis=1)
@@ -460,8 +462,13 @@ def _cube_combine(a: SymbolicDFA, b: SymbolicDFA, op: Callable[[np.ndarray], np.
     n = len(p.comps)
     of0 = np.flatnonzero(p.src == 0)  # a fresh initial state for the empty word
     src = np.r_[p.src, np.full(len(of0), n, dtype=np.int64)]
-    tgt, pos, neg = (np.r_[x, x[of0]] for x in (p.tgt, p.pos, p.neg))
-    q, reps = cubes.minimal(n + 1, src, tgt, pos, neg, acc, n, atoms, canonical)
+    if isinstance(p, cube_pairs.PairProduct):
+        tgt, ea, eb = (np.r_[x, x[of0]] for x in (p.tgt, p.ea, p.eb))
+        q, reps = cube_pairs.minimal_pairs(n + 1, p, src, tgt, ea, eb, acc, n, atoms,
+                                           canonical, a.edges, b.edges)
+    else:
+        tgt, pos, neg = (np.r_[x, x[of0]] for x in (p.tgt, p.pos, p.neg))
+        q, reps = cubes.minimal(n + 1, src, tgt, pos, neg, acc, n, atoms, canonical)
     return SymbolicDFA(atoms, cubes.LazyEdges(q, a.space), acc[reps], 0, a.space)
 
 
