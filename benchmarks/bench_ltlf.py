@@ -71,11 +71,15 @@ def _timed(fn, timeout: float):
     start = time.perf_counter()
     try:
         out = fn()
+        elapsed = time.perf_counter() - start
     except (_Timeout, MemoryError):  # over the time, or over a memory limit (ulimit -v)
-        return None, None
+        out = elapsed = None
     finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-    return out, time.perf_counter() - start
+        try:
+            signal.setitimer(signal.ITIMER_REAL, 0)
+        except _Timeout:  # the alarm went off just as ``fn`` returned
+            out = elapsed = None
+    return out, elapsed
 
 
 def _worker(f: Formula, timeout: float, run_prefc: bool, run_mona: bool, queue) -> None:
