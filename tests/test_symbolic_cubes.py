@@ -14,6 +14,7 @@ from prefc.logic import symbolic as sym
 from prefc.logic.alphabet import powerset_alphabet
 from prefc.logic.budget import TranslationTooLarge, translation_limits
 from prefc.logic.families import gfand, read_formula
+from prefc.logic.ltlf import Formula
 from prefc.logic.progression import ltlf_to_dfa_by_letters
 from prefc.logic.symbolic_progression import ltlf_to_symbolic
 from tests.test_symbolic import formula_and_atoms
@@ -130,3 +131,21 @@ def test_disjoint_atoms_keep_a_row_per_pair_of_edges() -> None:
     assert cube_form.same_as(d)  # the cubes of the pairs are their guards
     with products(on_cubes=False):
         assert d.same_as(ltlf_to_symbolic(gfand(7)))
+
+
+@settings(max_examples=100, deadline=None)
+@given(formula_and_atoms(), formula_and_atoms())
+def test_products_over_disjoint_atoms_on_pairs_are_the_bdd_ones(c1, c2) -> None:
+    """The second formula's atoms renamed apart: its products with the first run on pairs of
+    edges, and their results feed further products (``a ∧ b ∧ a``)."""
+    (f, a1), (g, a2) = c1, c2
+    g = g.substitute({a: Formula("atom", (), "z" + a) for a in a2})
+    sf, sg = ltlf_to_symbolic(f, a1), ltlf_to_symbolic(g, ["z" + a for a in a2])
+    for op in (sym.intersection, sym.union, sym.iff):
+        with products(on_cubes=False):
+            want = op(op(sf, sg), sf)
+        with products(on_cubes=True):
+            inner = op(sf, sg)
+            got = op(inner, sf)
+        assert isinstance(inner.edges.source, cube_pairs.PairEdges)
+        assert got.same_as(want), (str(f), str(g), op.__name__)

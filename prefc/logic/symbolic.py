@@ -6,6 +6,11 @@ edge per target. As for the explicit ``DFA`` (``prefc.logic.dfa``) words are non
 initial state is rejecting. ``minimize`` numbers states in the same canonical BFS order as the
 explicit ``minimize`` over the powerset alphabet (a state's targets in the order of their least
 letters), so ``to_explicit`` of a minimal symbolic DFA is the explicit minimal DFA.
+
+Large products of two DFAs over at most 62 atoms keep their edges compact (``LazyEdges``:
+rows of cubes, ``prefc.logic.cubes``, or of pairs of edges, ``prefc.logic.cube_pairs``) and
+are minimised on them; the ``(target, guard)`` tuples are built when a consumer first reads
+``edges``, while ``n_states``, ``n_edges`` and further products need none.
 """
 
 from __future__ import annotations
@@ -38,7 +43,7 @@ class SymbolicDFA:
     """A complete DFA whose edges carry guards; ``edges[q]`` lists ``(target, guard)``."""
 
     atoms: tuple[str, ...]
-    edges: Sequence[Edges]  # a tuple, or cube rows built into tuples on first access
+    edges: Sequence[Edges]  # a tuple, or compact rows built into tuples on first access
     accepting: np.ndarray  # bool (n_states,)
     initial: int = 0
     space: GuardSpace = SPACE
