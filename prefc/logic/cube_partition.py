@@ -37,6 +37,13 @@ def ranges(start: np.ndarray, count: np.ndarray) -> tuple[np.ndarray, np.ndarray
     return start[owner] + offset, owner
 
 
+def distinct(values: np.ndarray) -> np.ndarray:
+    """The sorted distinct values (by sorting: ``np.unique`` without indices hashes, slower
+    on large arrays, and imports ``numpy.ma`` on first use)."""
+    s = np.sort(values)
+    return s[np.r_[True, s[1:] != s[:-1]]] if len(s) else s
+
+
 def dense(keys: np.ndarray) -> np.ndarray:
     return np.unique(keys, return_inverse=True)[1].reshape(-1).astype(np.int64)
 
@@ -151,7 +158,7 @@ def _unconfirmed(block: np.ndarray, src_start: np.ndarray, tgt: np.ndarray, rows
     blk = block[tgt]
     k1, k2 = rows.key
     if len(cand):  # the rows of the candidates and their reps, each state's sorted
-        states = np.unique(np.r_[cand, rep[cand]])
+        states = distinct(np.r_[cand, rep[cand]])
         at, owner = ranges(src_start[states], count[states])
         o = _sorted_rows(owner, blk[at], k1[at], k2[at], len(states), n, rows.key_bits)
         s_at = at[o]  # sorted rows, in the states' ranges: position of a state's k-th row
@@ -162,7 +169,7 @@ def _unconfirmed(block: np.ndarray, src_start: np.ndarray, tgt: np.ndarray, rows
         mine, theirs = s_at[c_at], s_at[r_at]
         differs = ((blk[mine] != blk[theirs]) | (k1[mine] != k1[theirs])
                    | (k2[mine] != k2[theirs]))
-        bad += np.unique(cand[c_owner[differs]]).tolist()
+        bad += distinct(cand[c_owner[differs]]).tolist()
     wrong = []
     for s in bad:
         r = int(rep[s])

@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 
 from prefc.logic.budget import current_limits
-from prefc.logic.cube_partition import Rows, cube_weights, literal_weights, ranges
+from prefc.logic.cube_partition import Rows, cube_weights, distinct, literal_weights, ranges
 from prefc.logic.cube_partition import minimal as minimal_rows
 from prefc.logic.guards import Guard, GuardSpace
 
@@ -135,7 +135,7 @@ def first_of_each(codes: np.ndarray, slot: np.ndarray | None) -> np.ndarray:
     if not len(codes):
         return codes
     if slot is None:
-        return np.unique(codes)
+        return distinct(codes)
     at = np.arange(len(codes), dtype=np.int64)
     slot[codes] = at  # one write per value survives
     return codes[slot[codes] == at]
