@@ -149,3 +149,26 @@ def test_products_over_disjoint_atoms_on_pairs_are_the_bdd_ones(c1, c2) -> None:
             got = op(inner, sf)
         assert isinstance(inner.edges.source, cube_pairs.PairEdges)
         assert got.same_as(want), (str(f), str(g), op.__name__)
+
+
+def test_cube_weight_is_the_sum_of_its_letters_weights() -> None:
+    """``w`` of a cube factorises: it equals the sum over its letters (brute force), by a
+    factor per atom (few cubes) and by byte tables (many) alike."""
+    rng = np.random.default_rng(5)
+    n = 10
+    pos = rng.integers(0, 1 << n, 5000)
+    neg = rng.integers(0, 1 << n, 5000) & ~pos
+    xy = cube_partition.literal_weights(n)
+    many = cube_partition.cube_weights(pos, neg, n, xy)
+    few = cube_partition.cube_weights(pos[:50], neg[:50], n, xy)
+    for k, (p, (x, y)) in enumerate(zip(cube_partition.PRIMES.tolist(), xy, strict=True)):
+        assert (many[k][:50] == few[k]).all()
+        for c in range(50):
+            total = 0
+            for letter in range(1 << n):
+                if letter & int(pos[c]) == int(pos[c]) and not letter & int(neg[c]):
+                    term = 1
+                    for i in range(n):
+                        term = term * (x[i] if letter >> (n - 1 - i) & 1 else y[i]) % p
+                    total = (total + term) % p
+            assert int(many[k][c]) == total

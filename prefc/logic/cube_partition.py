@@ -60,26 +60,36 @@ def literal_weights(n_atoms: int) -> list[tuple[list[int], list[int]]]:
 def cube_weights(pos: np.ndarray, neg: np.ndarray, n_atoms: int,
                  xy: list[tuple[list[int], list[int]]], scope: int | None = None
                  ) -> list[np.ndarray]:
-    """Per prime, ``w`` of each cube over the atoms of ``scope`` (a mask; default all),
-    through one table per byte of the masks: (pos byte · 256 + neg byte) → weight."""
+    """Per prime, ``w`` of each cube over the atoms of ``scope`` (a mask; default all): a
+    factor per atom for few cubes, else one table per byte of the masks, (pos byte · 256 +
+    neg byte) → the byte's factor."""
     scope = (1 << n_atoms) - 1 if scope is None else scope
+    bits = [b for b in range(n_atoms) if scope >> b & 1]
+    few = len(pos) < 1 << 12
     out = []
-    idx = np.arange(1 << 16)
-    pb, nb = idx >> 8, idx & 255
     for p, (x, y) in zip(PRIMES.tolist(), xy, strict=True):
+        prime = np.uint64(p)
+        # per mask bit: the factor of (pos bit, neg bit) = (0, 0) free, (0, 1), (1, 0), (1, 1)
+        factor = {b: np.array([(x[i] + y[i]) % p, y[i], x[i], 0], dtype=np.uint64)
+                  for b in bits for i in [n_atoms - 1 - b]}
         w = np.ones(len(pos), dtype=np.uint64)
+        if few:
+            for b, f in factor.items():
+                w = (w * f[((pos >> b) & 1) * 2 + ((neg >> b) & 1)]) % prime
+            out.append(w)
+            continue
+        idx = np.arange(1 << 16)
+        pb, nb = idx >> 8, idx & 255
         for lo in range(0, n_atoms, 8):
+            inside = [b for b in bits if lo <= b < lo + 8]
+            if not inside:
+                continue
             table = np.ones(1 << 16, dtype=np.uint64)
-            for j, bit in enumerate(range(lo, min(lo + 8, n_atoms))):
-                if not scope >> bit & 1:
-                    continue
-                i = n_atoms - 1 - bit  # the atom of mask bit ``bit``
-                on, off = (pb >> j) & 1, (nb >> j) & 1
-                f = np.where(on & off, 0, np.where(on, x[i], np.where(
-                    off, y[i], (x[i] + y[i]) % p))).astype(np.uint64)
-                table = (table * f) % np.uint64(p)
+            for b in inside:
+                j = b - lo
+                table = (table * factor[b][((pb >> j) & 1) * 2 + ((nb >> j) & 1)]) % prime
             code = ((pos >> lo) & 255) * 256 + ((neg >> lo) & 255)
-            w = (w * table[code]) % np.uint64(p)
+            w = (w * table[code]) % prime
         out.append(w)
     return out
 
