@@ -117,6 +117,21 @@ def from_guards(edges: Sequence[Sequence[tuple[int, Guard]]], atoms: Sequence[st
     return CubeEdges(len(edges), atoms, *arr)
 
 
+def cube_count(edges: Sequence[Sequence[tuple[int, Guard]]], space: GuardSpace) -> int:
+    """How many rows ``from_guards`` would make (paths to true, counted per BDD node)."""
+    memo: dict[int, int] = {int(space.true): 1, int(space.false): 0}
+
+    def paths(g: Guard) -> int:
+        k = int(g)
+        got = memo.get(k)
+        if got is None:
+            _, low, high = space.branches(g)
+            got = memo[k] = paths(low) + paths(high)
+        return got
+
+    return sum(paths(g) for row in edges for _, g in row)
+
+
 def remapped(masks: np.ndarray, atoms: Sequence[str], onto: Sequence[str]) -> np.ndarray:
     """Masks over ``atoms`` as masks over the superset ``onto`` (both sorted)."""
     if tuple(atoms) == tuple(onto):

@@ -441,6 +441,12 @@ def _cube_form(d: SymbolicDFA) -> cubes.CubeEdges | None:
     return cubes.from_guards(d.edges, d.atoms, d.space)
 
 
+def _cube_count(d: SymbolicDFA) -> int:
+    if isinstance(d.edges, cubes.LazyEdges):
+        return len(d.edges.cubes.src)
+    return cubes.cube_count(d.edges, d.space)
+
+
 def _cube_combine(a: SymbolicDFA, b: SymbolicDFA, op: Callable[[np.ndarray], np.ndarray],
                   deciding: bool | None, canonical: bool) -> SymbolicDFA | None:
     """``combine`` of two large DFAs on compact rows: one per pair of edges over disjoint
@@ -451,11 +457,11 @@ def _cube_combine(a: SymbolicDFA, b: SymbolicDFA, op: Callable[[np.ndarray], np.
     if (len(atoms) > CUBES_UP_TO or a.n_states * b.n_states > cubes.MAX_PAIRS
             or shared > CUBES_SHARED * len(atoms)):
         return None
+    if shared and _cube_count(a) * _cube_count(b) > CUBES_PER_EDGE * a.n_edges * b.n_edges:
+        return None  # guards of many cubes: fewer BDD conjunctions than row pairs
     ca, cb = _cube_form(a), _cube_form(b)
     if ca is None or cb is None:
         return None
-    if shared and len(ca.src) * len(cb.src) > CUBES_PER_EDGE * a.n_edges * b.n_edges:
-        return None  # guards of many cubes: fewer BDD conjunctions than row pairs
     stop_a, stop_b = ((sinks(a, deciding), sinks(b, deciding)) if deciding is not None
                       else (frozenset(), frozenset()))
     p = (cube_pairs.pair_product if not shared else cubes.product)(
