@@ -128,6 +128,9 @@ def expand(A: EdgeTable, B: EdgeTable, ea: np.ndarray, eb: np.ndarray
 
 @dataclass
 class PairProduct:
+    """A reachable product: component states per product state, its rows (by source) as
+    pairs of edges of the two DFAs' tables."""
+
     comps: np.ndarray
     src: np.ndarray
     tgt: np.ndarray

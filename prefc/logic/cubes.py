@@ -7,17 +7,14 @@ of int64 masks (atoms true, atoms false; the i-th of the sorted atoms is bit ``n
 the least letter of a cube is its positive mask and compares as ``GuardSpace.letter_key``
 does), and the rows of one ``(source, target)`` are a disjoint DNF of its guard. The
 product of two rows is two ORs and an emptiness test (``pos & neg == 0``), vectorised over
-a BFS layer; the product of complete disjoint guards stays complete and disjoint.
+a BFS layer; the product of complete disjoint guards stays complete and disjoint. Over
+disjoint atoms ``prefc.logic.cube_pairs`` keeps one row per pair of edges instead; both
+are minimised by ``prefc.logic.cube_partition`` (hashing, every merge confirmed exactly).
 
-Minimisation hashes the function letter → block of each state: the sum over its rows of
-``r(block) · Π_pos x_i · Π_neg y_i · Π_free (x_i + y_i)`` modulo two primes near 2³² (the
-cube's letter-weight sum factorises, so a row costs one table look-up per byte of its
-masks); equal functions have equal hashes, so rounds of regrouping by hash only ever merge
-too much. The final partition is then checked exactly, state by state against its block's
-first member (equal sorted rows, or else every pair of meeting rows into one block: the two
-DNFs cover every letter once each); the states of a block that fail become one new block
-(a true distinction, so the partition stays coarser than the minimal one) and the rounds
-resume. BDD guards (``CubeEdges.materialise``) are built only when a consumer asks.
+Cube rows rather than a shared multi-terminal BDD: they reuse the array machinery of the
+products and the partition, need no hash-consing, and measured enough (bench_ltlf.py, same
+runs: GFand n=16 in 19 s where MONA took 60 s, the BDD edges over 60 s). BDD guards
+(``LazyEdges``) are built only when a consumer reads the edges.
 """
 
 from __future__ import annotations
@@ -157,6 +154,8 @@ def first_of_each(codes: np.ndarray, slot: np.ndarray | None) -> np.ndarray:
 
 
 class _Csr:
+    """One DFA's rows over the product's atoms, by state, with the edge of each row."""
+
     def __init__(self, c: CubeEdges, onto: Sequence[str]) -> None:
         self.start = c.row_start[:-1]
         self.count = np.diff(c.row_start)
