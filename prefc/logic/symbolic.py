@@ -6,6 +6,11 @@ edge per target. As for the explicit ``DFA`` (``prefc.logic.dfa``) words are non
 initial state is rejecting. ``minimize`` numbers states in the same canonical BFS order as the
 explicit ``minimize`` over the powerset alphabet (a state's targets in the order of their least
 letters), so ``to_explicit`` of a minimal symbolic DFA is the explicit minimal DFA.
+
+Large products of two DFAs over at most 62 atoms keep their edges compact (``LazyEdges``:
+rows of cubes, ``prefc.logic.cubes``, or of pairs of edges, ``prefc.logic.cube_pairs``) and
+are minimised on them; the ``(target, guard)`` tuples are built when a consumer first reads
+``edges``, while ``n_states``, ``n_edges`` and further products need none.
 """
 
 from __future__ import annotations
@@ -16,6 +21,7 @@ from functools import cached_property
 
 import numpy as np
 
+from prefc.logic import cube_pairs, cubes
 from prefc.logic.alphabet import Letter, letter_sort_key
 from prefc.logic.budget import current_limits
 from prefc.logic.dfa import DFA, minimize
@@ -27,6 +33,9 @@ from prefc.logic.partition import FlatEdges, exact_blocks
 Edges = tuple[tuple[int, Guard], ...]  # (target, guard) per edge of one state
 VECTORISED_FROM = 2_000  # edges from which minimisation refines all states at once
 FLAT_FROM = 20_000  # edge pairs (|E_a|·|E_b|) from which a product runs on edge arrays
+CUBES_UP_TO = cubes.MAX_ATOMS  # atoms up to which those run on cube rows (prefc.logic.cubes)
+CUBES_PER_EDGE = 5.0  # row pairs per edge pair up to which they do (bench_ltlf.py: random)
+CUBES_SHARED = 1 / 3  # and the share of atoms both have: most row pairs of more do not meet
 
 
 @dataclass(frozen=True, eq=False)
@@ -34,7 +43,7 @@ class SymbolicDFA:
     """A complete DFA whose edges carry guards; ``edges[q]`` lists ``(target, guard)``."""
 
     atoms: tuple[str, ...]
-    edges: tuple[Edges, ...]
+    edges: Sequence[Edges]  # a tuple, or compact rows built into tuples on first access
     accepting: np.ndarray  # bool (n_states,)
     initial: int = 0
     space: GuardSpace = SPACE
@@ -45,6 +54,8 @@ class SymbolicDFA:
 
     @property
     def n_edges(self) -> int:
+        if isinstance(self.edges, cubes.LazyEdges):
+            return self.edges.n_edges
         return sum(len(e) for e in self.edges)
 
     def step(self, q: int, letter: Letter) -> int:
@@ -395,6 +406,10 @@ def combine(dfas: Sequence[SymbolicDFA], op: Callable[[np.ndarray], np.ndarray],
     letter_keys = None
     if len(dfas) == 2:
         a, b = dfas
+        if a.n_edges * b.n_edges >= FLAT_FROM:
+            got = _cube_combine(a, b, op, deciding, canonical)
+            if got is not None:
+                return got
         stop_a, stop_b = ((sinks(a, deciding), sinks(b, deciding)) if deciding is not None
                           else (frozenset(), frozenset()))
         disjoint = set(a.atoms).isdisjoint(b.atoms)
@@ -418,6 +433,54 @@ def combine(dfas: Sequence[SymbolicDFA], op: Callable[[np.ndarray], np.ndarray],
     atoms = sorted({a for d in dfas for a in d.atoms})
     return minimize_symbolic(atoms, edges, acc.tolist(), len(edges) - 1, space,
                              canonical=canonical, letter_keys=letter_keys)
+
+
+def _cube_form(d: SymbolicDFA) -> cubes.CubeEdges | None:
+    if isinstance(d.edges, cubes.LazyEdges):
+        return d.edges.cubes
+    return cubes.from_guards(d.edges, d.atoms, d.space)
+
+
+def _cube_count(d: SymbolicDFA) -> int:
+    if isinstance(d.edges, cubes.LazyEdges):
+        return len(d.edges.cubes.src)
+    return cubes.cube_count(d.edges, d.space)
+
+
+def _cube_combine(a: SymbolicDFA, b: SymbolicDFA, op: Callable[[np.ndarray], np.ndarray],
+                  deciding: bool | None, canonical: bool) -> SymbolicDFA | None:
+    """``combine`` of two large DFAs on compact rows: one per pair of edges over disjoint
+    atoms (``prefc.logic.cube_pairs``), else one per pair of cubes (``prefc.logic.cubes``);
+    None over more than ``CUBES_UP_TO`` atoms, too many state pairs or where BDDs pay."""
+    atoms = tuple(sorted(set(a.atoms) | set(b.atoms)))
+    shared = len(set(a.atoms) & set(b.atoms))
+    if (len(atoms) > CUBES_UP_TO or a.n_states * b.n_states > cubes.MAX_PAIRS
+            or shared > CUBES_SHARED * len(atoms)):
+        return None
+    if shared and _cube_count(a) * _cube_count(b) > CUBES_PER_EDGE * a.n_edges * b.n_edges:
+        return None  # guards of many cubes: fewer BDD conjunctions than row pairs
+    ca, cb = _cube_form(a), _cube_form(b)
+    if ca is None or cb is None:
+        return None
+    stop_a, stop_b = ((sinks(a, deciding), sinks(b, deciding)) if deciding is not None
+                      else (frozenset(), frozenset()))
+    p = (cube_pairs.pair_product if not shared else cubes.product)(
+        ca, cb, a.initial, b.initial, stop_a, stop_b, atoms)
+    if p is None:
+        return None
+    acc_cols = np.stack([a.accepting[p.comps[:, 0]], b.accepting[p.comps[:, 1]]], axis=1)
+    acc = np.concatenate([np.asarray(op(acc_cols), dtype=bool), [False]])
+    n = len(p.comps)
+    of0 = np.flatnonzero(p.src == 0)  # a fresh initial state for the empty word
+    src = np.r_[p.src, np.full(len(of0), n, dtype=np.int64)]
+    if isinstance(p, cube_pairs.PairProduct):
+        tgt, ea, eb = (np.r_[x, x[of0]] for x in (p.tgt, p.ea, p.eb))
+        q, reps = cube_pairs.minimal_pairs(n + 1, p, src, tgt, ea, eb, acc, n, atoms,
+                                           canonical, a.edges, b.edges)
+    else:
+        tgt, pos, neg = (np.r_[x, x[of0]] for x in (p.tgt, p.pos, p.neg))
+        q, reps = cubes.minimal(n + 1, src, tgt, pos, neg, acc, n, atoms, canonical)
+    return SymbolicDFA(atoms, cubes.LazyEdges(q, a.space), acc[reps], 0, a.space)
 
 
 def _flat_combine(a: SymbolicDFA, b: SymbolicDFA, op: Callable[[np.ndarray], np.ndarray],
