@@ -195,6 +195,8 @@ def crossover() -> None:
 
 
 def main() -> None:
+    # the dataset's nim formulas nest up to 6,700 operators deep (the CLI raises it too)
+    sys.setrecursionlimit(max(sys.getrecursionlimit(), 50_000))
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--timeout", type=float, default=60.0)
     ap.add_argument("--families", default="gfand,uright,counter,nim,random")
