@@ -148,3 +148,27 @@ def test_the_pdfa_of_guards_stops_at_its_edge_limit(tmp_path: Path) -> None:
     plain = run("compile", spec, "--emit", "pdfa")
     assert plain[0] == 0, plain[1]
     assert run("compile", spec, "--emit", "pdfa", "--max-pdfa-states", "20") == plain
+
+
+def test_a_pair_product_layer_is_held_to_the_limit_before_it_is_built(monkeypatch) -> None:
+    """A conjunction of parts over disjoint atoms whose edges multiply (every part keeps two
+    pending obligations): a single BFS layer of the last product would hold more pairs of
+    edges than the limit, so it stops before building that layer's arrays."""
+    parts = [f"!(G (a{i} -> F b{i}) & G (c{i} -> F d{i}))" for i in range(5)]
+    f = read_formula(" & ".join(f"({p})" for p in parts))
+    built: list[int] = []
+
+    def spy(start, count, _ranges=cube_pairs.ranges):
+        built.append(int(np.sum(count)))
+        return _ranges(start, count)
+
+    monkeypatch.setattr(cube_pairs, "ranges", spy)
+    d = ltlf_to_symbolic(f)
+    assert d.n_states == 4 ** 5  # the pending obligations: all distinguishable
+    layer = max(built)
+    limit = layer // 2
+    built.clear()
+    with translation_limits(None, limit), pytest.raises(TranslationTooLarge) as got:
+        ltlf_to_symbolic(f)
+    assert got.value.what == "edges" and got.value.size > limit
+    assert max(built, default=0) <= limit  # no layer beyond the limit was built

@@ -171,8 +171,13 @@ def pair_product(a: CubeEdges, b: CubeEdges, a_initial: int, b_initial: int,
         qa, qb = frontier // nb, frontier % nb
         ia, own = ranges(A.start[qa], A.count[qa])
         sunk_a = a_stop[A.tgt[ia]]
+        b_count = B.count[qb[own]]
+        # every pair of a live edge of a and an edge of b into no stop state is an edge of
+        # its own (one edge per target in each DFA): held to the limit before it is made
+        limits.check(n_known, n_edges + int(np.where(
+            sunk_a, 0, np.maximum(b_count - len(stop_b), 0)).sum()))
         ib, k = ranges(np.where(sunk_a, true_edge, B.start[qb[own]]),
-                       np.where(sunk_a, 1, B.count[qb[own]]))
+                       np.where(sunk_a, 1, b_count))
         pa, powner = ia[k], own[k]
         tb = B.tgt[ib]
         sunk = b_stop[tb]
