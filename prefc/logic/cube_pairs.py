@@ -27,10 +27,10 @@ from prefc.logic.cube_partition import (
     cube_weights,
     literal_weights,
     minimal,
-    ranges,
 )
 from prefc.logic.cubes import MAX_PAIRS, CubeEdges, first_of_each, remapped
 from prefc.logic.guards import Guard, GuardSpace
+from prefc.logic.partition import ranges
 
 
 class EdgeTable:

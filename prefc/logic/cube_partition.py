@@ -23,18 +23,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from prefc.logic.partition import runs
+from prefc.logic.partition import bfs_order, ranges, runs
 
 PRIMES = np.array([4294967291, 4294967279], dtype=np.uint64)
 _RNG = np.random.default_rng(20261216)
-
-
-def ranges(start: np.ndarray, count: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The concatenated ranges ``start[i] .. start[i] + count[i]`` and the owner of each."""
-    total = int(count.sum())
-    owner = np.repeat(np.arange(len(count), dtype=np.int64), count)
-    offset = np.arange(total, dtype=np.int64) - np.repeat(np.cumsum(count) - count, count)
-    return start[owner] + offset, owner
 
 
 def distinct(values: np.ndarray) -> np.ndarray:
@@ -260,23 +252,7 @@ def _quotient(block: np.ndarray, src: np.ndarray, tgt: np.ndarray, rows: Rows,
     m_src, m_tgt = m_src[edge_order], m_tgt[edge_order]
     e_head, e_len = heads[edge_order], (ends - heads)[edge_order]
     edge_start = np.searchsorted(m_src, np.arange(n_blocks + 1))
-    new_id = np.full(n_blocks, -1, dtype=np.int64)
-    root = int(block[initial])
-    new_id[root] = 0
-    order = [np.array([root], dtype=np.int64)]
-    frontier, count = order[0], 1
-    while len(frontier):
-        idx, _ = ranges(edge_start[frontier], edge_start[frontier + 1] - edge_start[frontier])
-        seen = m_tgt[idx]
-        fresh = seen[new_id[seen] < 0]
-        if not len(fresh):
-            break
-        uniq, first_at = np.unique(fresh, return_index=True)
-        frontier = uniq[np.argsort(first_at, kind="stable")]
-        new_id[frontier] = np.arange(count, count + len(frontier))
-        count += len(frontier)
-        order.append(frontier)
-    blocks_in_order = np.concatenate(order)
+    blocks_in_order, new_id = bfs_order(edge_start, m_tgt, int(block[initial]), n_blocks)
     edges_at, _ = ranges(edge_start[blocks_in_order],
                          edge_start[blocks_in_order + 1] - edge_start[blocks_in_order])
     if single:

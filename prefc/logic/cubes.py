@@ -26,9 +26,10 @@ from typing import Any
 import numpy as np
 
 from prefc.logic.budget import current_limits
-from prefc.logic.cube_partition import Rows, cube_weights, distinct, literal_weights, ranges
+from prefc.logic.cube_partition import Rows, cube_weights, distinct, literal_weights
 from prefc.logic.cube_partition import minimal as minimal_rows
 from prefc.logic.guards import Guard, GuardSpace
+from prefc.logic.partition import ranges
 
 MAX_ATOMS = 62  # atoms a cube mask holds (int64, sign bit unused)
 MAX_PAIRS = 1 << 26  # state pairs beyond which the dense pair index is not used

@@ -22,7 +22,7 @@ import numpy as np
 
 from prefc.logic.budget import current_limits
 from prefc.logic.guards import Guard, GuardSpace
-from prefc.logic.partition import FlatEdges, exact_blocks, runs
+from prefc.logic.partition import FlatEdges, bfs_order, exact_blocks, ranges, runs
 
 MAX_PAIRS = 1 << 24  # state pairs beyond which the dense pair index is not used
 _MASK_LIMIT = 1 << 62  # letter masks that fit an int64 (one bit per declared name)
@@ -85,15 +85,6 @@ def shared_tables(guards: Sequence[Guard], names: Sequence[str], space: GuardSpa
     return out
 
 
-def _ranges(start: np.ndarray, count: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The concatenated ranges ``start[i] .. start[i] + count[i]`` and the owner ``i`` of
-    each element."""
-    total = int(count.sum())
-    owner = np.repeat(np.arange(len(count), dtype=np.int64), count)
-    offset = np.arange(total, dtype=np.int64) - np.repeat(np.cumsum(count) - count, count)
-    return start[owner] + offset, owner
-
-
 class FlatProduct:
     """A reachable product: ``comps[q]`` the component states of product state ``q``,
     edges as arrays (``src`` non-decreasing) and, when known, their letter keys."""
@@ -147,11 +138,11 @@ def flat_product(a_edges: Sequence, a_initial: int, b_edges: Sequence, b_initial
         limits.check(n_known, len(guards))
         fid = index[frontier]
         qa, qb = frontier // nb, frontier % nb
-        ia, own = _ranges(A.start[qa], A.count[qa])
+        ia, own = ranges(A.start[qa], A.count[qa])
         ta = A.tgt[ia]
         sunk_a = a_stop[ta]
         ia_on, own_on = ia[~sunk_a], own[~sunk_a]
-        ib, k = _ranges(B.start[qb[own_on]], B.count[qb[own_on]])
+        ib, k = ranges(B.start[qb[own_on]], B.count[qb[own_on]])
         pa, powner = ia_on[k], own_on[k]
         ga, gb = A.guards, B.guards
         if shared is not None:  # only the pairs whose guards meet
@@ -346,26 +337,9 @@ def flat_minimal(n: int, src: np.ndarray, tgt: np.ndarray, guards: list[Guard],
         row_order = np.lexsort((first_edge, m_src))
     m_src, m_tgt, m_gid = m_src[row_order], m_tgt[row_order], m_gid[row_order]
     row_start = np.searchsorted(m_src, np.arange(n_blocks + 1))
-    new_id = np.full(n_blocks, -1, dtype=np.int64)
-    root = int(block[initial])
-    new_id[root] = 0
-    order = [np.array([root], dtype=np.int64)]
-    frontier = order[0]
-    count = 1
-    while len(frontier):
-        idx, _ = _ranges(row_start[frontier], row_start[frontier + 1] - row_start[frontier])
-        seen_t = m_tgt[idx]
-        fresh = seen_t[new_id[seen_t] < 0]
-        if not len(fresh):
-            break
-        uniq, first_at = np.unique(fresh, return_index=True)
-        frontier = uniq[np.argsort(first_at, kind="stable")]
-        new_id[frontier] = np.arange(count, count + len(frontier))
-        count += len(frontier)
-        order.append(frontier)
-    blocks_in_order = np.concatenate(order)
+    blocks_in_order, new_id = bfs_order(row_start, m_tgt, int(block[initial]), n_blocks)
     row_len = row_start[blocks_in_order + 1] - row_start[blocks_in_order]
-    at, _ = _ranges(row_start[blocks_in_order], row_len)
+    at, _ = ranges(row_start[blocks_in_order], row_len)
     at_gid = m_gid[at].tolist()
     out_guards = itemgetter(*at_gid)(pool) if len(at_gid) > 1 else [pool[i] for i in at_gid]
     pairs = list(zip(new_id[m_tgt[at]].tolist(), out_guards, strict=True))

@@ -27,6 +27,38 @@ def runs(codes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return starts, np.append(starts[1:], len(codes))
 
 
+def ranges(start: np.ndarray, count: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The concatenated ranges ``start[i] .. start[i] + count[i]`` and the owner of each."""
+    total = int(count.sum())
+    owner = np.repeat(np.arange(len(count), dtype=np.int64), count)
+    offset = np.arange(total, dtype=np.int64) - np.repeat(np.cumsum(count) - count, count)
+    return start[owner] + offset, owner
+
+
+def bfs_order(edge_start: np.ndarray, tgt: np.ndarray, root: int, n_blocks: int
+              ) -> tuple[np.ndarray, np.ndarray]:
+    """The canonical BFS numbering of blocks whose out-edges ``edge_start[b] ..
+    edge_start[b + 1]`` go to ``tgt``: from ``root``, per layer the fresh targets in order
+    of first appearance. Returns the reachable blocks in that order and each block's new
+    number (-1 if unreached)."""
+    new_id = np.full(n_blocks, -1, dtype=np.int64)
+    new_id[root] = 0
+    order = [np.array([root], dtype=np.int64)]
+    frontier, count = order[0], 1
+    while len(frontier):
+        idx, _ = ranges(edge_start[frontier], edge_start[frontier + 1] - edge_start[frontier])
+        seen = tgt[idx]
+        fresh = seen[new_id[seen] < 0]
+        if not len(fresh):
+            break
+        uniq, first_at = np.unique(fresh, return_index=True)
+        frontier = uniq[np.argsort(first_at, kind="stable")]
+        new_id[frontier] = np.arange(count, count + len(frontier))
+        count += len(frontier)
+        order.append(frontier)
+    return np.concatenate(order), new_id
+
+
 def _dense(keys: np.ndarray) -> tuple[np.ndarray, int]:
     uniq, inverse = np.unique(keys, return_inverse=True)
     return inverse.astype(np.int64).reshape(-1), len(uniq)
