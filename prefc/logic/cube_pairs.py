@@ -19,7 +19,6 @@ from itertools import pairwise
 
 import numpy as np
 
-from prefc.logic.budget import current_limits
 from prefc.logic.cube_partition import (
     PRIMES,
     Quotient,
@@ -28,7 +27,7 @@ from prefc.logic.cube_partition import (
     literal_weights,
     minimal,
 )
-from prefc.logic.cubes import MAX_PAIRS, CubeEdges, first_of_each, remapped
+from prefc.logic.cubes import MAX_PAIRS, CubeEdges, Side, layered_product, remapped
 from prefc.logic.guards import Guard, GuardSpace
 from prefc.logic.partition import ranges
 
@@ -155,45 +154,9 @@ def pair_product(a: CubeEdges, b: CubeEdges, a_initial: int, b_initial: int,
     a_stop[list(stop_a)] = True
     b_stop = np.zeros(nb + 1, dtype=bool)  # the last: the true edge's target, -1
     b_stop[[*stop_b, nb]] = True
-    index = np.full(na * nb, -1, dtype=np.int64)
-    slot = np.zeros(na * nb, dtype=np.int64)
-    state_slot = np.zeros(na * nb + 1, dtype=np.int64)
-    code0 = a_initial * nb + b_initial
-    index[code0] = 0
-    codes = [np.array([code0], dtype=np.int64)]
-    n_known, n_edges, sink = 1, 0, -1
-    frontier = codes[0]
-    parts: list[tuple[np.ndarray, ...]] = []
-    limits = current_limits()
-    while len(frontier):
-        limits.check(n_known, n_edges)
-        fid = index[frontier]
-        qa, qb = frontier // nb, frontier % nb
-        ia, own = ranges(A.start[qa], A.count[qa])
-        sunk_a = a_stop[A.tgt[ia]]
-        ib, k = ranges(np.where(sunk_a, true_edge, B.start[qb[own]]),
-                       np.where(sunk_a, 1, B.count[qb[own]]))
-        pa, powner = ia[k], own[k]
-        tb = B.tgt[ib]
-        sunk = b_stop[tb]
-        tcode = A.tgt[pa] * nb + tb
-        if sink < 0 and sunk.any():
-            sink = n_known
-            n_known += 1
-        stay = ~sunk
-        frontier = first_of_each(tcode[stay], slot)
-        frontier = frontier[index[frontier] < 0]
-        index[frontier] = np.arange(n_known, n_known + len(frontier))
-        n_known += len(frontier)
-        codes.append(frontier)
-        row_src = fid[powner]
-        parts.append((row_src, np.where(sunk, sink, index[tcode]), pa, ib))
-        # each pair of edges is an edge, but those into the sink: one per state
-        n_edges += int(np.count_nonzero(stay)) + len(first_of_each(row_src[sunk], state_slot))
-    limits.check(n_known, n_edges + (sink >= 0))  # with the sink's loop
-    comp_codes = np.concatenate(codes)
-    comps = np.stack([comp_codes // nb, comp_codes % nb], axis=1)
-    src, tgt, ea, eb = (np.concatenate([p[i] for p in parts]) for i in range(4))
+    comps, sink, (src, tgt, ea, eb) = layered_product(
+        Side(A.start, A.count, A.tgt, a_stop), Side(B.start, B.count, B.tgt, b_stop),
+        true_edge, a_initial * nb + b_initial, _all_pairs, _pair_edges)
     if sink >= 0:  # the sink: a deciding component state with the other's initial
         first = (min(stop_a), b_initial) if stop_a else (a_initial, min(stop_b))
         comps = np.insert(comps, sink, first, axis=0)
@@ -202,6 +165,16 @@ def pair_product(a: CubeEdges, b: CubeEdges, a_initial: int, b_initial: int,
         src, tgt = np.insert(src, at, sink), np.insert(tgt, at, sink)
         ea, eb = np.insert(ea, at, loop[0]), np.insert(eb, at, loop[1])
     return PairProduct(comps, src, tgt, ea, eb, A, B)
+
+
+def _all_pairs(ea: np.ndarray, eb: np.ndarray) -> tuple[None, tuple[np.ndarray, ...]]:
+    """Every pair of edges is a row (the atoms are disjoint), its payload the pair."""
+    return None, (ea, eb)
+
+
+def _pair_edges(ea: np.ndarray, eb: np.ndarray) -> int:
+    """Each pair of edges is an edge."""
+    return len(ea)
 
 
 def _true_pair(A: EdgeTable, B: EdgeTable) -> tuple[int, int]:

@@ -19,7 +19,7 @@ runs: GFand n=16 in 19 s where MONA took 60 s, the BDD edges over 60 s). BDD gua
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -169,6 +169,77 @@ class _Csr:
         self.neg = remapped(c.neg, c.atoms, onto)
 
 
+@dataclass(frozen=True)
+class Side:
+    """One DFA as the layered product reads it: state ``q``'s rows ``start[q] ..
+    start[q] + count[q]``, each row's target and which states stop (deciding states)."""
+
+    start: np.ndarray
+    count: np.ndarray
+    tgt: np.ndarray
+    stop: np.ndarray
+
+
+RowFilter = Callable[[np.ndarray, np.ndarray], tuple[np.ndarray | None, tuple[np.ndarray, ...]]]
+
+
+def layered_product(a: Side, b: Side, true_b: int, code0: int, rows: RowFilter,
+                    count_edges: Callable[[np.ndarray, np.ndarray], int]
+                    ) -> tuple[np.ndarray, int, list[np.ndarray]]:
+    """The reachable synchronous product of two DFAs, a BFS layer at a time, from pair
+    code ``code0`` (``qa * nb + qb``); pairs with a stopping component are one sink, and a
+    row of ``a`` into a stopping state pairs with row ``true_b`` of ``b`` only. ``rows``
+    gives the rows ``(pa, ib)`` that are live (None: all) and their payload columns;
+    ``count_edges`` the edges among live rows not into the sink (for the limits). Returns
+    the component states per product state (the sink not included), the sink's number
+    (-1: none) and the columns ``src, tgt, *payload`` (by source)."""
+    nb = len(b.stop) - 1
+    n_codes = len(a.stop) * nb
+    index = np.full(n_codes, -1, dtype=np.int64)
+    slot = np.zeros(n_codes, dtype=np.int64)
+    state_slot = np.zeros(n_codes + 1, dtype=np.int64)
+    index[code0] = 0
+    codes = [np.array([code0], dtype=np.int64)]
+    n_known, n_edges, sink = 1, 0, -1
+    frontier = codes[0]
+    parts: list[tuple[np.ndarray, ...]] = []
+    limits = current_limits()
+    while len(frontier):
+        limits.check(n_known, n_edges)
+        fid = index[frontier]
+        qa, qb = frontier // nb, frontier % nb
+        ia, own = ranges(a.start[qa], a.count[qa])
+        sunk_a = a.stop[a.tgt[ia]]
+        b_start = np.where(sunk_a, true_b, b.start[qb[own]])
+        ib, k = ranges(b_start, np.where(sunk_a, 1, b.count[qb[own]]))
+        pa, powner = ia[k], own[k]
+        live, payload = rows(pa, ib)
+        if live is not None:
+            pa, ib, powner = pa[live], ib[live], powner[live]
+            payload = tuple(p[live] for p in payload)
+        tb = b.tgt[ib]
+        sunk = b.stop[tb]  # the true row's target, -1, is the last entry
+        tcode = a.tgt[pa] * nb + tb
+        if sink < 0 and sunk.any():
+            sink = n_known
+            n_known += 1
+        stay = ~sunk
+        frontier = first_of_each(tcode[stay], slot)
+        frontier = frontier[index[frontier] < 0]
+        index[frontier] = np.arange(n_known, n_known + len(frontier))
+        n_known += len(frontier)
+        codes.append(frontier)
+        row_src = fid[powner]
+        parts.append((row_src, np.where(sunk, sink, index[tcode]), *payload))
+        # edges: those of live rows, and one into the sink per state that has one
+        n_edges += count_edges(pa[stay], ib[stay])
+        n_edges += len(first_of_each(row_src[sunk], state_slot))
+    limits.check(n_known, n_edges + (sink >= 0))  # with the sink's loop
+    comp_codes = np.concatenate(codes)
+    comps = np.stack([comp_codes // nb, comp_codes % nb], axis=1)
+    return comps, sink, [np.concatenate(col) for col in zip(*parts, strict=True)]
+
+
 @dataclass
 class CubeProduct:
     """A reachable product: component states per product state and its rows (by source)."""
@@ -199,58 +270,24 @@ def product(a: CubeEdges, b: CubeEdges, a_initial: int, b_initial: int,
     a_stop[list(stop_a)] = True
     b_stop = np.zeros(nb + 1, dtype=bool)  # the last: the true row's
     b_stop[[*stop_b, nb]] = True
-    index = np.full(na * nb, -1, dtype=np.int64)
-    slot = np.zeros(na * nb, dtype=np.int64)
-    state_slot = np.zeros(na * nb + 1, dtype=np.int64)
     n_pairs = A.n_edges * B.n_edges
     pair_slot = np.zeros(n_pairs, dtype=np.int64) if n_pairs <= MAX_PAIRS else None
-    code0 = a_initial * nb + b_initial
-    index[code0] = 0
-    codes = [np.array([code0], dtype=np.int64)]
-    n_known, n_edges, sink = 1, 0, -1
-    frontier = codes[0]
-    parts: list[tuple[np.ndarray, ...]] = []
-    limits = current_limits()
-    while len(frontier):
-        limits.check(n_known, n_edges)
-        fid = index[frontier]
-        qa, qb = frontier // nb, frontier % nb
-        ia, own = ranges(A.start[qa], A.count[qa])
-        sunk_a = a_stop[A.tgt[ia]]
-        b_start = np.where(sunk_a, true_row, B.start[qb[own]])
-        ib, k = ranges(b_start, np.where(sunk_a, 1, B.count[qb[own]]))
-        pa, powner = ia[k], own[k]
-        pos = A.pos[pa] | b_pos[ib]
-        neg = A.neg[pa] | b_neg[ib]
-        if not disjoint:
-            live = (pos & neg) == 0
-            pa, ib, powner, pos, neg = pa[live], ib[live], powner[live], pos[live], neg[live]
-        tb = b_tgt[ib]
-        sunk = b_stop[tb]  # the true row's target, -1, is the last entry
-        tcode = A.tgt[pa] * nb + tb
-        if sink < 0 and sunk.any():
-            sink = n_known
-            n_known += 1
-        stay = ~sunk
-        frontier = first_of_each(tcode[stay], slot)
-        frontier = frontier[index[frontier] < 0]
-        index[frontier] = np.arange(n_known, n_known + len(frontier))
-        n_known += len(frontier)
-        codes.append(frontier)
-        row_src = fid[powner]
-        parts.append((row_src, np.where(sunk, sink, index[tcode]), pos, neg))
-        # edges: the pairs of their edges' first rows, or (over shared atoms) the distinct
-        # pairs of edges that meet, and one into the sink per state that has one
+
+    def rows(pa: np.ndarray, ib: np.ndarray
+             ) -> tuple[np.ndarray | None, tuple[np.ndarray, ...]]:
+        pos, neg = A.pos[pa] | b_pos[ib], A.neg[pa] | b_neg[ib]
+        return (None if disjoint else (pos & neg) == 0), (pos, neg)
+
+    def count_edges(pa: np.ndarray, ib: np.ndarray) -> int:
+        # the pairs of their edges' first rows, or (over shared atoms) the distinct pairs
+        # of edges that meet
         if disjoint:
-            n_edges += int(np.count_nonzero(A.head[pa[stay]] & b_head[ib[stay]]))
-        else:
-            pair = A.edge[pa[stay]] * B.n_edges + B.edge[ib[stay]]
-            n_edges += len(first_of_each(pair, pair_slot))
-        n_edges += len(first_of_each(row_src[sunk], state_slot))
-    limits.check(n_known, n_edges + (sink >= 0))  # with the sink's loop
-    comp_codes = np.concatenate(codes)
-    comps = np.stack([comp_codes // nb, comp_codes % nb], axis=1)
-    src, tgt, pos, neg = (np.concatenate([p[i] for p in parts]) for i in range(4))
+            return int(np.count_nonzero(A.head[pa] & b_head[ib]))
+        return len(first_of_each(A.edge[pa] * B.n_edges + B.edge[ib], pair_slot))
+
+    comps, sink, (src, tgt, pos, neg) = layered_product(
+        Side(A.start, A.count, A.tgt, a_stop), Side(B.start, B.count, b_tgt, b_stop),
+        true_row, a_initial * nb + b_initial, rows, count_edges)
     if sink >= 0:  # the sink: a deciding component state with the other's initial
         first = (min(stop_a), b_initial) if stop_a else (a_initial, min(stop_b))
         comps = np.insert(comps, sink, first, axis=0)
