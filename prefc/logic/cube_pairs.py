@@ -27,7 +27,14 @@ from prefc.logic.cube_partition import (
     literal_weights,
     minimal,
 )
-from prefc.logic.cubes import MAX_PAIRS, CubeEdges, Side, layered_product, remapped
+from prefc.logic.cubes import (
+    MAX_PAIRS,
+    CubeEdges,
+    Side,
+    grouped_rows,
+    layered_product,
+    remapped,
+)
 from prefc.logic.guards import Guard, GuardSpace
 from prefc.logic.partition import ranges
 
@@ -102,18 +109,9 @@ class PairEdges:
         """Per state, ``(target, guard)``: each row the conjunction of its two guards."""
         ga = [g for e in self.a_edges for _, g in e] + [space.true]
         gb = [g for e in self.b_edges for _, g in e] + [space.true]
-        out: list[list[tuple[int, Guard]]] = [[] for _ in range(self.n)]
-        last = (-1, -1)
-        for s, t, i, j in zip(self.src.tolist(), self.tgt.tolist(), self.ea.tolist(),
-                              self.eb.tolist(), strict=True):
-            g = ga[i] & gb[j]
-            row = out[s]
-            if (s, t) == last:
-                row[-1] = (t, row[-1][1] | g)
-            else:
-                row.append((t, g))
-                last = (s, t)
-        return [tuple(r) for r in out]
+        guards = (ga[i] & gb[j] for i, j in zip(self.ea.tolist(), self.eb.tolist(),
+                                                strict=True))
+        return grouped_rows(self.n, self.src, self.tgt, guards)
 
 
 def expand(A: EdgeTable, B: EdgeTable, ea: np.ndarray, eb: np.ndarray

@@ -19,7 +19,7 @@ runs: GFand n=16 in 19 s where MONA took 60 s, the BDD edges over 60 s). BDD gua
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -74,18 +74,24 @@ class CubeEdges:
                 memo[(p, q)] = g
             return g
 
-        out: list[list[tuple[int, Guard]]] = [[] for _ in range(self.n)]
-        last = (-1, -1)
-        for s, t, p, q in zip(self.src.tolist(), self.tgt.tolist(), self.pos.tolist(),
-                              self.neg.tolist(), strict=True):
-            g = cube(p, q)
-            row = out[s]
-            if (s, t) == last:
-                row[-1] = (t, row[-1][1] | g)
-            else:
-                row.append((t, g))
-                last = (s, t)
-        return [tuple(r) for r in out]
+        guards = map(cube, self.pos.tolist(), self.neg.tolist())
+        return grouped_rows(self.n, self.src, self.tgt, guards)
+
+
+def grouped_rows(n: int, src: np.ndarray, tgt: np.ndarray, guards: Iterable[Guard]
+                 ) -> list[tuple[tuple[int, Guard], ...]]:
+    """Per state, ``(target, guard)`` from rows by source: the guards of adjacent rows with
+    one source and target are joined."""
+    out: list[list[tuple[int, Guard]]] = [[] for _ in range(n)]
+    last = (-1, -1)
+    for s, t, g in zip(src.tolist(), tgt.tolist(), guards, strict=True):
+        row = out[s]
+        if (s, t) == last:
+            row[-1] = (t, row[-1][1] | g)
+        else:
+            row.append((t, g))
+            last = (s, t)
+    return [tuple(r) for r in out]
 
 
 def from_guards(edges: Sequence[Sequence[tuple[int, Guard]]], atoms: Sequence[str],
