@@ -158,11 +158,11 @@ def test_a_pair_product_layer_is_held_to_the_limit_before_it_is_built(monkeypatc
     f = read_formula(" & ".join(f"({p})" for p in parts))
     built: list[int] = []
 
-    def spy(start, count, _ranges=cube_pairs.ranges):
+    def spy(start, count, _ranges=cubes.ranges):
         built.append(int(np.sum(count)))
         return _ranges(start, count)
 
-    monkeypatch.setattr(cube_pairs, "ranges", spy)
+    monkeypatch.setattr(cubes, "ranges", spy)  # the layered product's
     d = ltlf_to_symbolic(f)
     assert d.n_states == 4 ** 5  # the pending obligations: all distinguishable
     layer = max(built)

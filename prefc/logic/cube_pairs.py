@@ -19,7 +19,6 @@ from itertools import pairwise
 
 import numpy as np
 
-from prefc.logic.budget import current_limits
 from prefc.logic.cube_partition import (
     PRIMES,
     Quotient,
@@ -27,10 +26,17 @@ from prefc.logic.cube_partition import (
     cube_weights,
     literal_weights,
     minimal,
-    ranges,
 )
-from prefc.logic.cubes import MAX_PAIRS, CubeEdges, first_of_each, remapped
+from prefc.logic.cubes import (
+    MAX_PAIRS,
+    CubeEdges,
+    Side,
+    grouped_rows,
+    layered_product,
+    remapped,
+)
 from prefc.logic.guards import Guard, GuardSpace
+from prefc.logic.partition import ranges
 
 
 class EdgeTable:
@@ -103,18 +109,9 @@ class PairEdges:
         """Per state, ``(target, guard)``: each row the conjunction of its two guards."""
         ga = [g for e in self.a_edges for _, g in e] + [space.true]
         gb = [g for e in self.b_edges for _, g in e] + [space.true]
-        out: list[list[tuple[int, Guard]]] = [[] for _ in range(self.n)]
-        last = (-1, -1)
-        for s, t, i, j in zip(self.src.tolist(), self.tgt.tolist(), self.ea.tolist(),
-                              self.eb.tolist(), strict=True):
-            g = ga[i] & gb[j]
-            row = out[s]
-            if (s, t) == last:
-                row[-1] = (t, row[-1][1] | g)
-            else:
-                row.append((t, g))
-                last = (s, t)
-        return [tuple(r) for r in out]
+        guards = (ga[i] & gb[j] for i, j in zip(self.ea.tolist(), self.eb.tolist(),
+                                                strict=True))
+        return grouped_rows(self.n, self.src, self.tgt, guards)
 
 
 def expand(A: EdgeTable, B: EdgeTable, ea: np.ndarray, eb: np.ndarray
@@ -155,50 +152,10 @@ def pair_product(a: CubeEdges, b: CubeEdges, a_initial: int, b_initial: int,
     a_stop[list(stop_a)] = True
     b_stop = np.zeros(nb + 1, dtype=bool)  # the last: the true edge's target, -1
     b_stop[[*stop_b, nb]] = True
-    index = np.full(na * nb, -1, dtype=np.int64)
-    slot = np.zeros(na * nb, dtype=np.int64)
-    state_slot = np.zeros(na * nb + 1, dtype=np.int64)
-    code0 = a_initial * nb + b_initial
-    index[code0] = 0
-    codes = [np.array([code0], dtype=np.int64)]
-    n_known, n_edges, sink = 1, 0, -1
-    frontier = codes[0]
-    parts: list[tuple[np.ndarray, ...]] = []
-    limits = current_limits()
-    while len(frontier):
-        limits.check(n_known, n_edges)
-        fid = index[frontier]
-        qa, qb = frontier // nb, frontier % nb
-        ia, own = ranges(A.start[qa], A.count[qa])
-        sunk_a = a_stop[A.tgt[ia]]
-        b_count = B.count[qb[own]]
-        # every pair of a live edge of a and an edge of b into no stop state is an edge of
-        # its own (one edge per target in each DFA): held to the limit before it is made
-        limits.check(n_known, n_edges + int(np.where(
-            sunk_a, 0, np.maximum(b_count - len(stop_b), 0)).sum()))
-        ib, k = ranges(np.where(sunk_a, true_edge, B.start[qb[own]]),
-                       np.where(sunk_a, 1, b_count))
-        pa, powner = ia[k], own[k]
-        tb = B.tgt[ib]
-        sunk = b_stop[tb]
-        tcode = A.tgt[pa] * nb + tb
-        if sink < 0 and sunk.any():
-            sink = n_known
-            n_known += 1
-        stay = ~sunk
-        frontier = first_of_each(tcode[stay], slot)
-        frontier = frontier[index[frontier] < 0]
-        index[frontier] = np.arange(n_known, n_known + len(frontier))
-        n_known += len(frontier)
-        codes.append(frontier)
-        row_src = fid[powner]
-        parts.append((row_src, np.where(sunk, sink, index[tcode]), pa, ib))
-        # each pair of edges is an edge, but those into the sink: one per state
-        n_edges += int(np.count_nonzero(stay)) + len(first_of_each(row_src[sunk], state_slot))
-    limits.check(n_known, n_edges + (sink >= 0))  # with the sink's loop
-    comp_codes = np.concatenate(codes)
-    comps = np.stack([comp_codes // nb, comp_codes % nb], axis=1)
-    src, tgt, ea, eb = (np.concatenate([p[i] for p in parts]) for i in range(4))
+    comps, sink, (src, tgt, ea, eb) = layered_product(
+        Side(A.start, A.count, A.tgt, a_stop), Side(B.start, B.count, B.tgt, b_stop),
+        true_edge, a_initial * nb + b_initial, _all_pairs, _pair_edges,
+        lambda sunk_a, b_count: _live_pairs(sunk_a, b_count, len(stop_b)))
     if sink >= 0:  # the sink: a deciding component state with the other's initial
         first = (min(stop_a), b_initial) if stop_a else (a_initial, min(stop_b))
         comps = np.insert(comps, sink, first, axis=0)
@@ -207,6 +164,22 @@ def pair_product(a: CubeEdges, b: CubeEdges, a_initial: int, b_initial: int,
         src, tgt = np.insert(src, at, sink), np.insert(tgt, at, sink)
         ea, eb = np.insert(ea, at, loop[0]), np.insert(eb, at, loop[1])
     return PairProduct(comps, src, tgt, ea, eb, A, B)
+
+
+def _all_pairs(ea: np.ndarray, eb: np.ndarray) -> tuple[None, tuple[np.ndarray, ...]]:
+    """Every pair of edges is a row (the atoms are disjoint), its payload the pair."""
+    return None, (ea, eb)
+
+
+def _pair_edges(ea: np.ndarray, eb: np.ndarray) -> int:
+    """Each pair of edges is an edge."""
+    return len(ea)
+
+
+def _live_pairs(sunk_a: np.ndarray, b_count: np.ndarray, n_stop_b: int) -> int:
+    """At least this many edges: each pair of an edge of ``a`` into no stop state and an
+    edge of ``b`` into none is an edge of its own (one edge per target in either DFA)."""
+    return int(np.where(sunk_a, 0, np.maximum(b_count - n_stop_b, 0)).sum())
 
 
 def _true_pair(A: EdgeTable, B: EdgeTable) -> tuple[int, int]:
