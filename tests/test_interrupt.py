@@ -51,3 +51,21 @@ def test_a_ctrl_c_after_the_work_is_ignored(monkeypatch: pytest.MonkeyPatch) -> 
         assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN
     finally:
         signal.signal(signal.SIGINT, before)
+
+
+def test_an_interrupted_run_ends_without_interpreter_finalisation() -> None:
+    """After a Ctrl-C the process ends with 130 at once: nothing left by an interrupted stage
+    (a worker thread inside a C call) can crash the interpreter's shutdown."""
+    script = ("import atexit\n"
+              "from prefc.cli import core\n"
+              "atexit.register(lambda: print('finalised'))\n"
+              "def app():\n"
+              "    raise KeyboardInterrupt\n"
+              "core.app = app\n"
+              "core.main()\n")
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get(
+        "PYTHONPATH", "")])}
+    proc = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True,
+                          text=True, timeout=60)
+    assert proc.returncode == 130, proc.stderr
+    assert "finalised" not in proc.stdout

@@ -42,6 +42,8 @@ from prefc.compiler import Compiled, Options, compile_file, compile_source
 from prefc.lang.loader import read_source
 from prefc.spec.names import parse_overrides
 
+INTERRUPTED = 130  # the exit status of a run ended by Ctrl-C
+
 app = typer.Typer(add_completion=True, no_args_is_help=True, pretty_exceptions_enable=False,
                   help="prefc: preference-based planning over LTLf goals in stochastic "
                        "environments.")
@@ -127,7 +129,7 @@ def compile_options(command: Callable[..., Any]) -> Callable[..., Any]:
                     "E0606", f"numerical failure: {exc}",
                     help="this is a bug in prefc; please report it with the spec")]) from None
             except KeyboardInterrupt:  # main's signal handler has said so
-                raise typer.Exit(130) from None
+                raise typer.Exit(INTERRUPTED) from None
 
     wrapper.__signature__ = signature.replace(  # type: ignore[attr-defined]
         parameters=[p.replace(kind=inspect.Parameter.KEYWORD_ONLY) for p in own]
@@ -319,18 +321,29 @@ def interrupted(_signum: int, _frame: object) -> None:
     raise KeyboardInterrupt
 
 
+def leave_interrupted() -> None:
+    """End an interrupted run with exit 130 and no interpreter finalisation: the unwinding
+    has removed the temporary outputs, and what an interrupted stage leaves behind (a
+    worker thread inside a C call) must not crash the shutdown."""
+    for stream in (sys.stdout, sys.stderr):
+        stream.flush()
+    os._exit(INTERRUPTED)
+
+
 def main() -> None:
     sys.setrecursionlimit(max(sys.getrecursionlimit(), 10_000))
     signal.signal(signal.SIGINT, interrupted)
     try:
         app()
-    except SystemExit:
+    except SystemExit as exc:
         # the work is done and its outputs are written: a Ctrl-C while the interpreter
         # shuts down (Python then restores the default handler) changes nothing
         signal.signal(signal.SIGINT, signal.SIG_IGN)
+        if exc.code == INTERRUPTED:
+            leave_interrupted()
         raise
     except KeyboardInterrupt:
-        sys.exit(130)
+        leave_interrupted()
     except Exception as exc:  # an internal error is a bug, but never a raw traceback
         if os.environ.get("PREFC_DEBUG"):
             raise
