@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from prefc.logic.dfa import dense
 from prefc.logic.partition import bfs_order, ranges, runs
 
 PRIMES = np.array([4294967291, 4294967279], dtype=np.uint64)
@@ -34,10 +35,6 @@ def distinct(values: np.ndarray) -> np.ndarray:
     on large arrays, and imports ``numpy.ma`` on first use)."""
     s = np.sort(values)
     return s[np.r_[True, s[1:] != s[:-1]]] if len(s) else s
-
-
-def dense(keys: np.ndarray) -> np.ndarray:
-    return np.unique(keys, return_inverse=True)[1].reshape(-1).astype(np.int64)
 
 
 def literal_weights(n_atoms: int) -> list[tuple[list[int], list[int]]]:

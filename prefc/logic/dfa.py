@@ -73,14 +73,14 @@ def _reachable(delta: np.ndarray, initial: int) -> np.ndarray:
     return seen
 
 
-def _dense(labels: np.ndarray) -> np.ndarray:
-    """Relabel to 0..k-1 (order of first appearance is irrelevant here)."""
+def dense(labels: np.ndarray) -> np.ndarray:
+    """Relabel to 0..k-1, equal labels equal, in the sorted order of the labels."""
     return np.unique(labels, return_inverse=True)[1].reshape(-1).astype(np.int64)
 
 
 def _moore_blocks(delta: np.ndarray, output: np.ndarray) -> np.ndarray:
     """Coarsest partition refining ``output`` that is stable under every letter (Moore)."""
-    block = _dense(output)
+    block = dense(output)
     count = int(block.max()) + 1 if block.size else 0
     if delta.shape[1] == 0 or count == block.size:
         return block
@@ -97,7 +97,7 @@ def _dense_rows(rows: np.ndarray) -> np.ndarray:
     """Class id per row, equal rows sharing an id."""
     rows = np.ascontiguousarray(rows, dtype=np.int64)
     if rows.shape[1] == 1:
-        return _dense(rows[:, 0])
+        return dense(rows[:, 0])
     view = rows.view(np.dtype((np.void, rows.dtype.itemsize * rows.shape[1]))).ravel()
     return np.unique(view, return_inverse=True)[1].reshape(-1).astype(np.int64)
 

@@ -12,6 +12,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from prefc.logic.dfa import dense
 from prefc.logic.guards import Guard, GuardSpace
 
 _RNG = np.random.default_rng(20261216)
@@ -57,11 +58,6 @@ def bfs_order(edge_start: np.ndarray, tgt: np.ndarray, root: int, n_blocks: int
         count += len(frontier)
         order.append(frontier)
     return np.concatenate(order), new_id
-
-
-def _dense(keys: np.ndarray) -> tuple[np.ndarray, int]:
-    uniq, inverse = np.unique(keys, return_inverse=True)
-    return inverse.astype(np.int64).reshape(-1), len(uniq)
 
 
 class FlatEdges:
@@ -138,7 +134,7 @@ def exact_blocks(flat: FlatEdges, block: np.ndarray) -> np.ndarray:
         with np.errstate(over="ignore"):
             h = np.add.reduceat(_mix(p_blk, p_key), state_start)
             h ^= block.astype(np.uint64) * _WEIGHTS[3] + n_pairs.astype(np.uint64) * _WEIGHTS[4]
-        new = _checked(_dense(h)[0], block, n_pairs, state_start, p_src, p_blk, p_key)
+        new = _checked(dense(h), block, n_pairs, state_start, p_src, p_blk, p_key)
         new_count = int(new.max()) + 1
         if new_count <= count:
             break
@@ -243,4 +239,4 @@ def _checked(cand: np.ndarray, block: np.ndarray, n_pairs: np.ndarray,
             got = groups[sig] = next_id
             next_id += 1
         out[q] = got
-    return _dense(out)[0]
+    return dense(out)
