@@ -98,7 +98,7 @@ def _worker(f: Formula, timeout: float, run_prefc: bool, run_mona: bool, queue) 
             row["mona_states"] = theirs.n_states if theirs is not None else None
         except BackendError as err:
             row["mona"] = None
-            row["mona_error"] = str(err)[:60]
+            row["mona_error"] = str(err)[:100]
     if len(f.atoms) <= 10:
         alphabet = powerset_alphabet(f.atoms)
         _, row["explicit"] = _timed(lambda: ltlf_to_dfa_by_letters(f, alphabet),
@@ -255,7 +255,7 @@ def main() -> None:
             print(f"{fam:8} {label:18} {len(f.atoms):5} {_fmt(t_ours):>9} {_fmt(t_mona):>9} "
                   f"{_fmt(ratio):>7} {_fmt(row.get('explicit')):>10} "
                   f"{_fmt(row.get('prefc_states')):>7} {_fmt(row.get('mona_states')):>7} "
-                  f"{_fmt(eq):>5}", flush=True)
+                  f"{_fmt(eq):>5} {row.get('mona_error', '')}", flush=True)
         summary.append((fam, largest))
     print()
     print(f"largest formula translated within {args.timeout:g} s, per tool:")

@@ -6,6 +6,7 @@ from __future__ import annotations
 import os
 import re
 import shutil
+import signal
 import subprocess
 import tempfile
 import threading
@@ -76,9 +77,26 @@ def _run_mona(program: str, timeout: float) -> str:
             raise BackendError(f"MONA timed out after {timeout} s") from err
     finally:
         os.unlink(path)
+    if done.returncode < 0:  # killed by a signal: its printout of the automaton is cut off
+        raise BackendError(f"MONA crashed ({_signal_name(-done.returncode)})"
+                           f"{_size_note(done.stdout)}")
     if "Transitions:" not in done.stdout:
         raise BackendError(f"MONA failed: {(done.stderr or done.stdout).strip()[:500]}")
     return done.stdout
+
+
+def _signal_name(number: int) -> str:
+    try:
+        return signal.Signals(number).name
+    except ValueError:
+        return f"signal {number}"
+
+
+def _size_note(output: str) -> str:
+    got = re.search(r"Automaton has (\d+) states? and (\d+) BDD-node", output)
+    if not got:
+        return ""
+    return f" while printing its automaton of {got.group(1)} states, {got.group(2)} BDD nodes"
 
 
 def _mona_table(output: str, names: dict[str, str]
