@@ -21,7 +21,7 @@ from functools import cached_property
 
 import numpy as np
 
-from prefc.logic import cube_pairs, cubes
+from prefc.logic import cube_pairs, cubes, diagram_product, diagrams
 from prefc.logic.alphabet import Letter, letter_sort_key
 from prefc.logic.budget import current_limits
 from prefc.logic.dfa import DFA, minimize
@@ -36,6 +36,8 @@ FLAT_FROM = 20_000  # edge pairs (|E_a|·|E_b|) from which a product runs on edg
 CUBES_UP_TO = cubes.MAX_ATOMS  # atoms up to which those run on cube rows (prefc.logic.cubes)
 CUBES_PER_EDGE = 5.0  # row pairs per edge pair up to which they do (bench_ltlf.py: random)
 CUBES_SHARED = 1 / 3  # and the share of atoms both have: most row pairs of more do not meet
+DIAGRAMS_FROM = 200_000_000  # edge pairs from which a product runs on shared diagrams
+LAZY = (cubes.LazyEdges, diagrams.DiagramEdges)  # edges read off compact forms
 
 
 @dataclass(frozen=True, eq=False)
@@ -54,7 +56,7 @@ class SymbolicDFA:
 
     @property
     def n_edges(self) -> int:
-        if isinstance(self.edges, cubes.LazyEdges):
+        if isinstance(self.edges, LAZY):
             return self.edges.n_edges
         return sum(len(e) for e in self.edges)
 
@@ -302,6 +304,8 @@ def minimize_dfa(d: SymbolicDFA) -> SymbolicDFA:
 def sinks(d: SymbolicDFA, accepting: bool) -> frozenset[int]:
     """States that loop on every letter with the given acceptance (a minimal DFA has at
     most one of each)."""
+    if isinstance(d.edges, LAZY):
+        return d.edges.sinks(d.accepting, accepting)
     return frozenset(q for q, e in enumerate(d.edges)
                      if len(e) == 1 and e[0][0] == q and bool(d.accepting[q]) == accepting)
 
@@ -406,6 +410,10 @@ def combine(dfas: Sequence[SymbolicDFA], op: Callable[[np.ndarray], np.ndarray],
     letter_keys = None
     if len(dfas) == 2:
         a, b = dfas
+        if _on_diagrams(a) or _on_diagrams(b) or a.n_edges * b.n_edges >= DIAGRAMS_FROM:
+            got = _diagram_combine(a, b, op, deciding)
+            if got is not None:
+                return got
         if a.n_edges * b.n_edges >= FLAT_FROM:
             got = _cube_combine(a, b, op, deciding, canonical)
             if got is not None:
@@ -483,6 +491,52 @@ def _cube_combine(a: SymbolicDFA, b: SymbolicDFA, op: Callable[[np.ndarray], np.
     return SymbolicDFA(atoms, cubes.LazyEdges(q, a.space), acc[reps], 0, a.space)
 
 
+def _on_diagrams(d: SymbolicDFA) -> bool:
+    return isinstance(d.edges, diagrams.DiagramEdges)
+
+
+def _diagrams_of(d: SymbolicDFA) -> diagrams.Diagrams | None:
+    if isinstance(d.edges, diagrams.DiagramEdges):
+        return d.edges.diagrams
+    c = _cube_form(d)
+    return None if c is None else diagrams.from_cubes(c.n, c.atoms, c.src, c.tgt, c.pos, c.neg)
+
+
+def _diagram_combine(a: SymbolicDFA, b: SymbolicDFA, op: Callable[[np.ndarray], np.ndarray],
+                     deciding: bool | None) -> SymbolicDFA | None:
+    """``combine`` of two DFAs on shared diagrams (``prefc.logic.diagram_product``); None
+    over more than ``CUBES_UP_TO`` atoms or too many state pairs."""
+    atoms = tuple(sorted(set(a.atoms) | set(b.atoms)))
+    if len(atoms) > CUBES_UP_TO or a.n_states * b.n_states > diagram_product.MAX_PAIRS:
+        return None
+    da, db = _diagrams_of(a), _diagrams_of(b)
+    if da is None or db is None:
+        return None
+    stop_a, stop_b = ((sinks(a, deciding), sinks(b, deciding)) if deciding is not None
+                      else (frozenset(), frozenset()))
+    p = diagram_product.product(da, db, a.initial, b.initial, stop_a, stop_b,
+                                diagrams.ordered(atoms))
+    if p is None:
+        return None
+    acc_cols = np.stack([a.accepting[p.comps[:, 0]], b.accepting[p.comps[:, 1]]], axis=1)
+    return _minimal_on_diagrams(p.diagrams, np.asarray(op(acc_cols), dtype=bool), 0, atoms,
+                                a.space)
+
+
+def _minimal_on_diagrams(d: diagrams.Diagrams, accepting: np.ndarray, initial: int,
+                         atoms: tuple[str, ...], space: GuardSpace) -> SymbolicDFA:
+    """The minimal DFA of ``d`` read from a fresh initial state with the moves of
+    ``initial`` (for the empty word, as ``combine`` and ``complement`` do)."""
+    n = d.n_states
+    fresh = diagrams.Diagrams(d.atoms, d.level, d.lo, d.hi, np.r_[d.roots, d.roots[initial]])
+    acc = np.concatenate([accepting, [False]])
+    q, reps = diagram_product.minimal(fresh, acc, n)
+    limits = current_limits()
+    limits.check(q.n_states, 0 if limits.max_edges is None
+                 else diagrams.count_edges(q, limits.max_edges))
+    return SymbolicDFA(atoms, diagrams.DiagramEdges(q, space), acc[reps], 0, space)
+
+
 def _flat_combine(a: SymbolicDFA, b: SymbolicDFA, op: Callable[[np.ndarray], np.ndarray],
                   stop_a: frozenset[int], stop_b: frozenset[int], canonical: bool
                   ) -> SymbolicDFA | None:
@@ -515,6 +569,9 @@ def iff(a: SymbolicDFA, b: SymbolicDFA, canonical: bool = True) -> SymbolicDFA:
 
 def complement(d: SymbolicDFA, canonical: bool = True) -> SymbolicDFA:
     """Σ⁺ minus the language (a fresh initial state that no word re-enters)."""
+    if _on_diagrams(d):
+        return _minimal_on_diagrams(d.edges.diagrams, ~d.accepting, d.initial, d.atoms,
+                                    d.space)
     n = d.n_states
     edges = [*d.edges, d.edges[d.initial]]
     acc = np.concatenate([~d.accepting, [False]])

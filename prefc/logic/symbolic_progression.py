@@ -25,6 +25,7 @@ import numpy as np
 
 from prefc.logic import symbolic as sym
 from prefc.logic.budget import current_limits
+from prefc.logic.diagrams import atom_order
 from prefc.logic.guards import SPACE, Guard, GuardSpace, paused_gc
 from prefc.logic.ltlf import Formula
 from prefc.logic.nnf import (
@@ -401,11 +402,23 @@ def _build(f: Formula, scratch: _Scratch, canonical: bool = False) -> sym.Symbol
     return sym.iff(a, b, canonical=canonical)
 
 
+def _appearance(f: Formula) -> list[str]:
+    """The atoms of ``f`` in the order they first appear, left to right."""
+    seen: dict[str, None] = {}
+    stack = [f]
+    while stack:
+        g = stack.pop()
+        if g.op == "atom":
+            seen.setdefault(g.name)
+        stack.extend(reversed(g.args))
+    return list(seen)
+
+
 def ltlf_to_symbolic(f: Formula, atoms: Sequence[str] | None = None,
                      space: GuardSpace = SPACE) -> sym.SymbolicDFA:
     """The minimal, complete, canonically numbered symbolic DFA of ``f`` on non-empty words,
     over the powerset of ``atoms`` (default: the formula's own atoms)."""
-    with deep_enough(f), paused_gc():
+    with deep_enough(f), paused_gc(), atom_order(_appearance(f)):
         d = _build(f, _Scratch(f, space), canonical=True)
     names = tuple(sorted(set(atoms if atoms is not None else ()) | set(f.atoms)))
     return sym.SymbolicDFA(names, d.edges, np.asarray(d.accepting, dtype=bool), d.initial,

@@ -1,0 +1,349 @@
+"""Shared multi-terminal decision diagrams: the moves of DFAs whose states reach too many
+targets for a guard per edge.
+
+One state's moves are a reduced ordered diagram over the sorted atoms (the i-th atom is
+tested at level i) whose leaves are its successor states, and all states share one node
+table, hash-consed: equal subfunctions are one node. A conjunction of independent parts
+multiplies the targets of a state, not the nodes: case_08_50_05 of the random
+conjunctions (eight parts over 28 atoms) has 49,152 states with ≈1.85·10⁹ guarded edges,
+which no row per edge holds, and MONA's automaton of it has 974,848 such nodes.
+
+A reference is a node index (≥ 0) or a leaf ``~state`` (< 0). Nodes are stored deepest
+level first, so every node's children come before it, and a level is one slice.
+
+The atoms are tested in the order of their first appearance in the formula being
+translated (``atom_order``), as MONA's variables are declared by ltlf2dfa: a part's atoms
+are then adjacent, and its moves branch once per part. In sorted order the diagram of
+case_08_50_05 has 27 million nodes instead of a million. Letter orders do not depend on
+it: a least letter is read off the masks (``leaf_paths``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Iterator, Sequence
+from contextlib import contextmanager
+from contextvars import ContextVar
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from prefc.logic.guards import Guard, GuardSpace
+from prefc.logic.partition import runs
+
+PAIRS_PER_BATCH = 1 << 21  # (root, node) pairs a traversal holds at once, about
+_ORDER: ContextVar[dict[str, int] | None] = ContextVar("atom_order", default=None)
+
+
+@contextmanager
+def atom_order(names: Sequence[str]) -> Iterator[None]:
+    """Within the block, diagrams test the atoms ``names`` in this order (others after
+    them, sorted)."""
+    token = _ORDER.set({a: i for i, a in enumerate(names)})
+    try:
+        yield
+    finally:
+        _ORDER.reset(token)
+
+
+def ordered(atoms: Iterable[str]) -> tuple[str, ...]:
+    """``atoms`` in the order diagrams test them."""
+    rank = _ORDER.get() or {}
+    return tuple(sorted(atoms, key=lambda a: (rank.get(a, len(rank)), a)))
+
+
+@dataclass(frozen=True, eq=False)
+class Diagrams:
+    """The moves of ``len(roots)`` states as one shared diagram over ``atoms``."""
+
+    atoms: tuple[str, ...]
+    level: np.ndarray  # per node: the index of the atom it tests (non-increasing)
+    lo: np.ndarray  # per node: the reference where that atom is false
+    hi: np.ndarray  # and where it is true
+    roots: np.ndarray  # per state: the reference of its moves
+
+    @property
+    def n_states(self) -> int:
+        return len(self.roots)
+
+    @property
+    def bits(self) -> np.ndarray:
+        return level_bits(self.atoms)
+
+    @property
+    def n_nodes(self) -> int:
+        return len(self.level)
+
+    def ref_level(self, refs: np.ndarray) -> np.ndarray:
+        """The level of each reference; leaves lie below the last atom."""
+        out = np.full(len(refs), len(self.atoms), dtype=np.int64)
+        inner = refs >= 0
+        out[inner] = self.level[refs[inner]]
+        return out
+
+
+def level_bits(atoms: Sequence[str]) -> np.ndarray:
+    """Per level, its atom's bit in letter masks (``prefc.logic.cubes``: the i-th of the
+    sorted atoms is bit ``n - 1 - i``)."""
+    rank = {a: i for i, a in enumerate(sorted(atoms))}
+    n = len(atoms)
+    return np.array([1 << (n - 1 - rank[a]) for a in atoms], dtype=np.int64)
+
+
+def level_slices(level: np.ndarray, n_atoms: int) -> list[tuple[int, int, int]]:
+    """``(level, start, end)`` of the nodes of each level present, deepest first, for
+    nodes stored deepest level first."""
+    key = -level
+    wanted = -np.arange(n_atoms - 1, -1, -1)
+    starts = np.searchsorted(key, wanted, side="left").tolist()
+    ends = np.searchsorted(key, wanted, side="right").tolist()
+    return [(n_atoms - 1 - i, s, e) for i, (s, e) in enumerate(zip(starts, ends, strict=True))
+            if e > s]
+
+
+def rebuilt(level: np.ndarray, lo: np.ndarray, hi: np.ndarray, roots: np.ndarray,
+            leaf_map: np.ndarray, n_atoms: int
+            ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The reduced, hash-consed diagram of nodes stored deepest level first, with leaf
+    ``t`` renamed ``leaf_map[t]``: its nodes ``(level, lo, hi)`` (numbered by level, then
+    by their children) and the reference of each root. Equal subfunctions are one node,
+    so two states' moves are equal iff their roots are."""
+    n_leaves = len(leaf_map)
+    canon = np.empty(len(level), dtype=np.int64)
+    width = len(level) + n_leaves + 1
+
+    def mapped(refs: np.ndarray) -> np.ndarray:
+        out = np.empty_like(refs)
+        leaf = refs < 0
+        out[leaf] = ~leaf_map[~refs[leaf]]
+        out[~leaf] = canon[refs[~leaf]]
+        return out
+
+    levels, los, his = [], [], []
+    count = 0
+    for lvl, start, end in level_slices(level, n_atoms):
+        low, high = mapped(lo[start:end]), mapped(hi[start:end])
+        here = canon[start:end]
+        same = low == high
+        here[same] = low[same]
+        keep = np.flatnonzero(~same)
+        code = (low[keep] + n_leaves) * width + (high[keep] + n_leaves)
+        uniq, first, inverse = np.unique(code, return_index=True, return_inverse=True)
+        here[keep] = count + inverse.reshape(-1)
+        levels.append(np.full(len(uniq), lvl, dtype=np.int64))
+        los.append(low[keep[first]])
+        his.append(high[keep[first]])
+        count += len(uniq)
+    if not levels:
+        empty = np.zeros(0, dtype=np.int64)
+        return empty, empty, empty, mapped(roots)
+    return np.concatenate(levels), np.concatenate(los), np.concatenate(his), mapped(roots)
+
+
+def from_cubes(n_states: int, atoms: Sequence[str], src: np.ndarray, tgt: np.ndarray,
+               pos: np.ndarray, neg: np.ndarray) -> Diagrams:
+    """The diagrams, over ``ordered(atoms)``, of edges given as cube rows
+    (``prefc.logic.cubes``: ``src`` non-decreasing, each state's rows disjoint and
+    complete; the i-th of the sorted ``atoms`` is bit ``n - 1 - i`` of the masks). Each
+    state's rows are a group, split level by level at the levels some of its rows test,
+    until the rows of a group all have one target."""
+    n_atoms = len(atoms)
+    levels = ordered(atoms)
+    bits = level_bits(levels)
+    split_at = np.full(n_states, -1, dtype=np.int64)  # per group: its level, -1 a leaf
+    lo_of = np.zeros(n_states, dtype=np.int64)  # per split group: its two parts
+    leaf_of = np.full(n_states, -1, dtype=np.int64)  # per leaf group: the target
+    rows = (src, tgt, pos, neg)  # (group, target, masks), by group
+
+    def settled(rows):
+        """The rows of the groups with more than one target (the others become leaves)."""
+        group, tgt = rows[0], rows[1]
+        if not len(group):
+            return rows
+        starts, ends = runs(group)
+        single = np.minimum.reduceat(tgt, starts) == np.maximum.reduceat(tgt, starts)
+        leaf_of[group[starts[single]]] = tgt[starts[single]]
+        live = np.repeat(~single, ends - starts)
+        return tuple(x[live] for x in rows)
+
+    rows = settled(rows)
+    for lvl in range(n_atoms):
+        group, tgt, pos, neg = rows
+        if not len(group):
+            break
+        bit = bits[lvl]
+        starts, _ = runs(group)
+        splits = group[starts[np.logical_or.reduceat(((pos | neg) & bit) != 0, starts)]]
+        if not len(splits):
+            continue
+        n_groups = len(split_at)
+        rank = np.full(n_groups, -1, dtype=np.int64)
+        rank[splits] = np.arange(len(splits))
+        split_at[splits] = lvl
+        lo_of[splits] = n_groups + 2 * np.arange(len(splits))
+        grow = np.full(2 * len(splits), -1, dtype=np.int64)
+        split_at, lo_of, leaf_of = (np.r_[x, grow] for x in (split_at, lo_of, leaf_of))
+        r = rank[group]
+        keep, split = r < 0, r >= 0
+        to_lo = split & ((pos & bit) == 0)
+        to_hi = split & ((neg & bit) == 0)
+        new_group = np.r_[group[keep], lo_of[group[to_lo]], lo_of[group[to_hi]] + 1]
+        order = np.argsort(new_group, kind="stable")
+        rows = (new_group[order],
+                *(np.r_[x[keep], x[to_lo], x[to_hi]][order] for x in (tgt, pos, neg)))
+        rows = settled(rows)
+    assert not len(rows[0]), "the rows of a state overlap or leave letters out"
+    nodes = np.flatnonzero(split_at >= 0)
+    nodes = nodes[np.argsort(-split_at[nodes], kind="stable")]  # deepest level first
+    ref = ~leaf_of
+    ref[nodes] = np.arange(len(nodes))
+    level, lo, hi, roots = rebuilt(split_at[nodes], ref[lo_of[nodes]], ref[lo_of[nodes] + 1],
+                                   ref[:n_states], np.arange(n_states), n_atoms)
+    return Diagrams(levels, level, lo, hi, roots)
+
+
+# --------------------------------------------------------------------------------------------
+# Reading the leaves under roots
+# --------------------------------------------------------------------------------------------
+
+
+def _by_level(d: Diagrams, buckets: list[list[tuple[np.ndarray, ...]]], ref: np.ndarray,
+              *cols: np.ndarray) -> None:
+    """Append ``(ref, *cols)`` to the bucket of each reference's level."""
+    if not len(ref):
+        return
+    lvl = d.ref_level(ref)
+    order = np.argsort(lvl, kind="stable")
+    lvl = lvl[order]
+    for start, end in zip(*runs(lvl), strict=True):
+        sel = order[start:end]
+        buckets[int(lvl[start])].append((ref[sel], *(c[sel] for c in cols)))
+
+
+def leaf_paths(d: Diagrams, roots: np.ndarray, keyed: bool
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Every (root, leaf) pair below ``roots``: the root's position, the leaf, and (if
+    ``keyed``) the least letter leading there as ``(size, mask)``, the canonical letter
+    order of ``GuardSpace.letter_key`` (masks as ``level_bits``). Top-down over
+    the levels, one entry per (root, node) with its least letter so far: extending a path
+    by a suffix keeps the order of two prefixes (sizes and masks add up, whatever the
+    order of the levels), so the least one is kept alone."""
+    n_atoms = len(d.atoms)
+    bits = d.bits
+    width = d.n_nodes + d.n_states + 1
+    buckets: list[list[tuple[np.ndarray, ...]]] = [[] for _ in range(n_atoms + 1)]
+    zero = np.zeros(len(roots), dtype=np.int64)
+    _by_level(d, buckets, roots, np.arange(len(roots), dtype=np.int64), zero, zero)
+
+    def least(level_items):
+        ref, owner, size, mask = (np.concatenate(x) for x in zip(*level_items, strict=True))
+        code = owner * width + ref + d.n_states
+        if keyed:
+            order = np.lexsort((-mask, size, code))
+            starts, _ = runs(code[order])
+            pick = order[starts]
+        else:
+            _, pick = np.unique(code, return_index=True)
+        return ref[pick], owner[pick], size[pick], mask[pick]
+
+    for lvl in range(n_atoms):
+        if not buckets[lvl]:
+            continue
+        ref, owner, size, mask = least(buckets[lvl])
+        buckets[lvl] = []
+        _by_level(d, buckets, d.lo[ref], owner, size, mask)
+        _by_level(d, buckets, d.hi[ref], owner, size + 1, mask | bits[lvl])
+    if not buckets[n_atoms]:
+        empty = np.zeros(0, dtype=np.int64)
+        return empty, empty, empty, empty
+    ref, owner, size, mask = least(buckets[n_atoms])
+    return owner, ~ref, size, mask
+
+
+def next_size(size: int, work: int) -> int:
+    """The next batch size of a traversal whose batch of ``size`` roots met ``work`` pairs:
+    at most four times larger, and about ``PAIRS_PER_BATCH`` pairs."""
+    return max(1, min(4 * size, size * PAIRS_PER_BATCH // max(1, work)))
+
+
+def count_edges(d: Diagrams, stop_above: int | None = None) -> int:
+    """The guarded edges (distinct (state, target) pairs); with ``stop_above``, counting
+    stops as soon as there are more (the count so far is returned)."""
+    total, start, size = 0, 0, 1
+    while start < d.n_states:
+        found = len(leaf_paths(d, d.roots[start:start + size], keyed=False)[0])
+        total += found
+        if stop_above is not None and total > stop_above:
+            break
+        start += size
+        size = next_size(size, found)
+    return total
+
+
+def edge_order(d: Diagrams, states: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Each state's targets in the order of their least letters: (position in
+    ``states``, target), by position."""
+    owner, leaf, size, mask = leaf_paths(d, d.roots[states], keyed=True)
+    order = np.lexsort((-mask, size, owner))
+    return owner[order], leaf[order]
+
+
+# --------------------------------------------------------------------------------------------
+# Guards on demand
+# --------------------------------------------------------------------------------------------
+
+
+def guards(d: Diagrams, space: GuardSpace) -> list[tuple[tuple[int, Guard], ...]]:
+    """Per state, ``(target, guard)`` in the order of the targets' least letters."""
+    below: list[dict[int, Guard]] = []
+    for k in range(d.n_nodes):  # children first
+        x = space.var(d.atoms[int(d.level[k])])
+        merged: dict[int, Guard] = {}
+        for ref, lit in ((int(d.lo[k]), ~x), (int(d.hi[k]), x)):
+            for t, g in (below[ref].items() if ref >= 0 else ((~ref, space.true),)):
+                g = g & lit
+                merged[t] = merged[t] | g if t in merged else g
+        below.append(merged)
+    owner, leaf = edge_order(d, np.arange(d.n_states))
+    out: list[list[tuple[int, Guard]]] = [[] for _ in range(d.n_states)]
+    roots = d.roots.tolist()
+    for q, t in zip(owner.tolist(), leaf.tolist(), strict=True):
+        r = roots[q]
+        out[q].append((t, below[r][t] if r >= 0 else space.true))
+    return [tuple(row) for row in out]
+
+
+class DiagramEdges(Sequence):
+    """The per-state ``(target, guard)`` tuples of ``Diagrams``, built on first access;
+    the counts and the sinks are read off the diagram."""
+
+    def __init__(self, diagrams: Diagrams, space: GuardSpace) -> None:
+        self.diagrams = diagrams
+        self.space = space
+        self._built: list[Any] | None = None
+        self._n_edges: int | None = None
+
+    def __len__(self) -> int:
+        return self.diagrams.n_states
+
+    def __getitem__(self, i: Any) -> Any:
+        if self._built is None:
+            self._built = guards(self.diagrams, self.space)
+        return self._built[i]
+
+    def __iter__(self) -> Any:
+        if self._built is None:
+            self._built = guards(self.diagrams, self.space)
+        return iter(self._built)
+
+    @property
+    def n_edges(self) -> int:
+        if self._n_edges is None:
+            self._n_edges = count_edges(self.diagrams)
+        return self._n_edges
+
+    def sinks(self, accepting: np.ndarray, value: bool) -> frozenset[int]:
+        """States whose every move loops, with acceptance ``value``."""
+        roots = self.diagrams.roots
+        loops = roots == ~np.arange(len(roots))
+        return frozenset(np.flatnonzero(loops & (accepting == value)).tolist())
