@@ -16,7 +16,14 @@ import numpy as np
 
 from prefc.logic.budget import current_limits
 from prefc.logic.dfa import dense
-from prefc.logic.diagrams import Diagrams, edge_order, level_slices, next_size, rebuilt
+from prefc.logic.diagrams import (
+    Diagrams,
+    edge_order,
+    level_slices,
+    next_size,
+    rebuilt,
+    relabelled,
+)
 from prefc.logic.partition import runs
 
 MAX_PAIRS = 1 << 26  # state pairs up to which the dense pair index is used
@@ -139,8 +146,10 @@ def product(a: Diagrams, b: Diagrams, a_initial: int, b_initial: int,
     index = np.empty(len(order), dtype=np.int64)
     index[order] = np.arange(len(order))
 
+    leaves = ~np.arange(len(all_comps), dtype=np.int64)
+
     def moved(refs):
-        return np.where(refs >= 0, index[np.maximum(refs, 0)], refs)
+        return relabelled(refs, index, leaves)
 
     return DiagramProduct(all_comps, Diagrams(atoms, level[order], moved(lo[order]),
                                               moved(hi[order]), moved(roots)))
@@ -196,8 +205,10 @@ def minimal(d: Diagrams, output: np.ndarray, initial: int) -> tuple[Diagrams, np
     new_id[order] = np.arange(len(order))
     index = np.cumsum(kept) - 1
 
+    new_leaf = ~new_id
+
     def renamed(refs):
-        return np.where(refs >= 0, index[np.maximum(refs, 0)], ~new_id[~np.minimum(refs, -1)])
+        return relabelled(refs, index, new_leaf)
 
     out = Diagrams(d.atoms, q_level[kept], renamed(q_lo[kept]), renamed(q_hi[kept]),
                    renamed(quotient.roots[order]))

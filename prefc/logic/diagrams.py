@@ -101,6 +101,16 @@ def level_slices(level: np.ndarray, n_atoms: int) -> list[tuple[int, int, int]]:
             if e > s]
 
 
+def relabelled(refs: np.ndarray, node_map: np.ndarray, leaf_map: np.ndarray) -> np.ndarray:
+    """References with node ``k`` renamed ``node_map[k]`` and leaf ``t`` renamed
+    ``leaf_map[t]`` (a reference itself: a node index or ``~state``)."""
+    out = np.empty_like(refs)
+    leaf = refs < 0
+    out[leaf] = leaf_map[~refs[leaf]]
+    out[~leaf] = node_map[refs[~leaf]]
+    return out
+
+
 def rebuilt(level: np.ndarray, lo: np.ndarray, hi: np.ndarray, roots: np.ndarray,
             leaf_map: np.ndarray, n_atoms: int
             ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -112,12 +122,10 @@ def rebuilt(level: np.ndarray, lo: np.ndarray, hi: np.ndarray, roots: np.ndarray
     canon = np.empty(len(level), dtype=np.int64)
     width = len(level) + n_leaves + 1
 
+    leaf_refs = ~leaf_map
+
     def mapped(refs: np.ndarray) -> np.ndarray:
-        out = np.empty_like(refs)
-        leaf = refs < 0
-        out[leaf] = ~leaf_map[~refs[leaf]]
-        out[~leaf] = canon[refs[~leaf]]
-        return out
+        return relabelled(refs, canon, leaf_refs)
 
     levels, los, his = [], [], []
     count = 0
