@@ -17,23 +17,27 @@ from prefc.logic import symbolic as sym
 from prefc.logic.alphabet import powerset_alphabet
 from prefc.logic.budget import TranslationTooLarge, translation_limits
 from prefc.logic.families import gfand, read_formula
+from prefc.logic.guards import GuardSpace
 from prefc.logic.progression import ltlf_to_dfa_by_letters
 from prefc.logic.symbolic_progression import ltlf_to_symbolic
 from tests.test_automata import evaluate
-from tests.test_symbolic import formula_and_atoms
+from tests.test_symbolic import ATOMS, formula_and_atoms
 
 RANDOM = Path(__file__).parent / "data" / "ltlf" / "random"
+REVERSED = GuardSpace()  # diagrams test the atoms of the formulas in reverse order here
+for _atom in reversed(ATOMS):
+    REVERSED.var(_atom)
 
 
 @contextmanager
 def on_diagrams(enabled: bool = True):
     """Every product of two DFAs on diagrams, however small (or none at all)."""
-    old = sym.DIAGRAMS_FROM
-    sym.DIAGRAMS_FROM = 0 if enabled else float("inf")
+    old = sym.FLAT_FROM, sym.DIAGRAMS_DEGREE
+    sym.FLAT_FROM, sym.DIAGRAMS_DEGREE = (0, 0.0) if enabled else (old[0], float("inf"))
     try:
         yield
     finally:
-        sym.DIAGRAMS_FROM = old
+        sym.FLAT_FROM, sym.DIAGRAMS_DEGREE = old
 
 
 @settings(max_examples=150, deadline=None)
@@ -60,23 +64,28 @@ def test_translation_on_diagrams_is_the_explicit_one(case) -> None:
     f, atoms = case
     with on_diagrams():
         got = ltlf_to_symbolic(f, atoms)
-        with diagrams.atom_order(sorted(atoms, reverse=True)):  # another test order
-            reordered = ltlf_to_symbolic(f, atoms)
+        reordered = ltlf_to_symbolic(f, atoms, space=REVERSED)
     alphabet = powerset_alphabet(atoms)
-    assert sym.to_explicit(got, alphabet).same_as(ltlf_to_dfa_by_letters(f, alphabet)), str(f)
+    want = ltlf_to_dfa_by_letters(f, alphabet)
+    assert sym.to_explicit(got, alphabet).same_as(want), str(f)
     assert got.same_as(ltlf_to_symbolic(f, atoms))
-    assert reordered.same_as(got)
+    assert sym.to_explicit(reordered, alphabet).same_as(want)
 
 
 @settings(max_examples=100, deadline=None)
 @given(case=formula_and_atoms())
-def test_diagrams_of_cube_rows_give_back_the_guards(case) -> None:
+def test_diagrams_of_guards_and_of_cube_rows_give_back_the_guards(case) -> None:
     f, atoms = case
     d = ltlf_to_symbolic(f, atoms)
     c = cubes.from_guards(d.edges, d.atoms, d.space)
-    got = diagrams.from_cubes(c.n, c.atoms, c.src, c.tgt, c.pos, c.neg)
     keys = [tuple((t, int(g)) for t, g in row) for row in d.edges]
-    assert [tuple((t, int(g)) for t, g in row) for row in diagrams.guards(got, d.space)] == keys
+    from_rows = diagrams.from_cubes(c.n, c.atoms, c.src, c.tgt, c.pos, c.neg, d.space)
+    got = diagrams.from_guards(d.edges, d.atoms, d.space)
+    for back in (from_rows, got):
+        assert [tuple((t, int(g)) for t, g in r) for r in diagrams.guards(back, d.space)] == keys
+    assert all((np.array_equal(x, y) for x, y in zip(
+        (got.level, got.lo, got.hi, got.roots),
+        (from_rows.level, from_rows.lo, from_rows.hi, from_rows.roots), strict=True)))
     assert diagrams.count_edges(got) == d.n_edges
     assert (np.diff(got.level) <= 0).all()  # deepest level first
     inner = got.lo >= 0

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from prefc.logic.budget import current_limits
+from prefc.logic.cube_partition import distinct
 from prefc.logic.dfa import dense
 from prefc.logic.diagrams import (
     Diagrams,
@@ -91,7 +92,7 @@ def product(a: Diagrams, b: Diagrams, a_initial: int, b_initial: int,
         for lvl in range(n_atoms):
             if not buckets[lvl]:
                 continue
-            code = np.unique(np.concatenate(buckets[lvl]))
+            code = distinct(np.concatenate(buckets[lvl]))
             code = code[~_member(code, known_codes)]
             u, v = split(code)
             ua, vb = A.level[u] == lvl, B.level[v] == lvl
@@ -103,7 +104,7 @@ def product(a: Diagrams, b: Diagrams, a_initial: int, b_initial: int,
             new_codes.append((lvl, code))
             children.append((c0, c1))
         # the leaves: pairs of targets, or the sink
-        ends = np.unique(np.concatenate(buckets[n_atoms])) if buckets[n_atoms] else \
+        ends = distinct(np.concatenate(buckets[n_atoms])) if buckets[n_atoms] else \
             np.zeros(0, dtype=np.int64)
         ends = ends[~_member(ends, known_codes)]
         u, v = split(ends)
@@ -113,7 +114,7 @@ def product(a: Diagrams, b: Diagrams, a_initial: int, b_initial: int,
             first = (min(stop_a), b_initial) if stop_a else (a_initial, min(stop_b))
             comps.append(np.array([first], dtype=np.int64))
         pair = ~(u[~sunk] - A.offset) * b.n_states + ~(v[~sunk] - B.offset)
-        fresh = np.unique(pair[state_of[pair] < 0])
+        fresh = distinct(pair[state_of[pair] < 0])
         state_of[fresh] = np.arange(n_known, n_known + len(fresh))
         n_known += len(fresh)
         frontier = np.stack([fresh // b.n_states, fresh % b.n_states], axis=1)
@@ -257,7 +258,7 @@ def _reached(d: Diagrams, start: int) -> tuple[np.ndarray, int]:
             for child in (d.lo[here], d.hi[here]):
                 mark[child[child >= 0]] = True
                 leaves.append(~child[child < 0])
-        reached = np.unique(np.concatenate(leaves))
+        reached = distinct(np.concatenate(leaves))
         frontier = reached[~seen_state[reached]]
         seen_state[frontier] = True
     return seen_node, int(seen_state.sum())

@@ -11,45 +11,36 @@ which no row per edge holds, and MONA's automaton of it has 974,848 such nodes.
 A reference is a node index (≥ 0) or a leaf ``~state`` (< 0). Nodes are stored deepest
 level first, so every node's children come before it, and a level is one slice.
 
-The atoms are tested in the order of their first appearance in the formula being
-translated (``atom_order``), as MONA's variables are declared by ltlf2dfa: a part's atoms
-are then adjacent, and its moves branch once per part. In sorted order the diagram of
-case_08_50_05 has 27 million nodes instead of a million. Letter orders do not depend on
-it: a least letter is read off the masks (``leaf_paths``).
+The atoms are tested in the variable order of the guard space (``ordered``), into which
+``ltlf_to_symbolic`` declares a formula's atoms in the order they first appear, as
+ltlf2dfa declares MONA's variables: a part's atoms are then adjacent, and its moves branch
+once per part (in sorted order case_08_50_05 has 27 million nodes instead of a million),
+and BDD guards convert node by node. Letter orders do not depend on it: a least letter is
+read off the masks (``leaf_paths``).
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Iterator, Sequence
-from contextlib import contextmanager
-from contextvars import ContextVar
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from prefc.logic.cube_partition import distinct
 from prefc.logic.guards import Guard, GuardSpace
 from prefc.logic.partition import runs
 
 PAIRS_PER_BATCH = 1 << 21  # (root, node) pairs a traversal holds at once, about
-_ORDER: ContextVar[dict[str, int] | None] = ContextVar("atom_order", default=None)
+KEY_ATOMS = 57  # atoms up to which a letter's size and mask fit one int64 (leaf_paths)
 
 
-@contextmanager
-def atom_order(names: Sequence[str]) -> Iterator[None]:
-    """Within the block, diagrams test the atoms ``names`` in this order (others after
-    them, sorted)."""
-    token = _ORDER.set({a: i for i, a in enumerate(names)})
-    try:
-        yield
-    finally:
-        _ORDER.reset(token)
-
-
-def ordered(atoms: Iterable[str]) -> tuple[str, ...]:
-    """``atoms`` in the order diagrams test them."""
-    rank = _ORDER.get() or {}
-    return tuple(sorted(atoms, key=lambda a: (rank.get(a, len(rank)), a)))
+def ordered(atoms: Iterable[str], space: GuardSpace) -> tuple[str, ...]:
+    """``atoms`` in the order diagrams test them: the variable order of ``space``."""
+    names = list(atoms)
+    for a in names:
+        space.var(a)  # declared, if new
+    return tuple(sorted(names, key=space.bdd.level_of_var))
 
 
 @dataclass(frozen=True, eq=False)
@@ -149,14 +140,14 @@ def rebuilt(level: np.ndarray, lo: np.ndarray, hi: np.ndarray, roots: np.ndarray
 
 
 def from_cubes(n_states: int, atoms: Sequence[str], src: np.ndarray, tgt: np.ndarray,
-               pos: np.ndarray, neg: np.ndarray) -> Diagrams:
-    """The diagrams, over ``ordered(atoms)``, of edges given as cube rows
+               pos: np.ndarray, neg: np.ndarray, space: GuardSpace) -> Diagrams:
+    """The diagrams, over ``ordered(atoms, space)``, of edges given as cube rows
     (``prefc.logic.cubes``: ``src`` non-decreasing, each state's rows disjoint and
     complete; the i-th of the sorted ``atoms`` is bit ``n - 1 - i`` of the masks). Each
     state's rows are a group, split level by level at the levels some of its rows test,
     until the rows of a group all have one target."""
     n_atoms = len(atoms)
-    levels = ordered(atoms)
+    levels = ordered(atoms, space)
     bits = level_bits(levels)
     split_at = np.full(n_states, -1, dtype=np.int64)  # per group: its level, -1 a leaf
     lo_of = np.zeros(n_states, dtype=np.int64)  # per split group: its two parts
@@ -210,6 +201,64 @@ def from_cubes(n_states: int, atoms: Sequence[str], src: np.ndarray, tgt: np.nda
     return Diagrams(levels, level, lo, hi, roots)
 
 
+def from_guards(edges: Sequence[Sequence[tuple[int, Guard]]], atoms: Sequence[str],
+                space: GuardSpace) -> Diagrams:
+    """The diagrams, over ``ordered(atoms, space)``, of BDD-guarded edges (disjoint and
+    complete per state): the guards of a state are walked down together, one Shannon
+    step at the top variable of any of them, until one target is left."""
+    levels = ordered(atoms, space)
+    at = {a: i for i, a in enumerate(levels)}
+    false = space.false
+    made: dict[tuple[int, int, int], int] = {}
+    memo: dict[tuple[tuple[int, int], ...], int] = {}
+    level: list[int] = []
+    lo: list[int] = []
+    hi: list[int] = []
+
+    def walk(items: list[tuple[int, Guard]]) -> int:
+        first = items[0][0]
+        if all(t == first for t, _ in items):
+            return ~first
+        key = tuple((t, int(g)) for t, g in items)
+        got = memo.get(key)
+        if got is not None:
+            return got
+        top = min(g.level for _, g in items)
+        low, high, var = [], [], ""
+        for t, g in items:
+            if g.level == top:
+                var, g0, g1 = space.branches(g)
+            else:
+                g0 = g1 = g
+            if g0 != false:
+                low.append((t, g0))
+            if g1 != false:
+                high.append((t, g1))
+        below = (at[var], walk(low), walk(high))
+        if below[1] == below[2]:
+            ref = below[1]
+        else:
+            ref = made.get(below, len(level))
+            if ref == len(level):
+                made[below] = ref
+                level.append(below[0])
+                lo.append(below[1])
+                hi.append(below[2])
+        memo[key] = ref
+        return ref
+
+    roots = np.array([walk(list(row)) for row in edges], dtype=np.int64)
+    lvl = np.array(level, dtype=np.int64)
+    order = np.argsort(-lvl, kind="stable")  # deepest level first
+    index = np.empty(len(order), dtype=np.int64)
+    index[order] = np.arange(len(order))
+    leaves = ~np.arange(len(edges), dtype=np.int64)
+    moved = [relabelled(np.array(x, dtype=np.int64)[order], index, leaves) for x in (lo, hi)]
+    out = rebuilt(lvl[order], *moved, relabelled(roots, index, leaves),
+                  np.arange(len(edges)), len(levels))
+    return Diagrams(levels, *out)
+
+
 # --------------------------------------------------------------------------------------------
 # Reading the leaves under roots
 # --------------------------------------------------------------------------------------------
@@ -229,43 +278,46 @@ def _by_level(d: Diagrams, buckets: list[list[tuple[np.ndarray, ...]]], ref: np.
 
 
 def leaf_paths(d: Diagrams, roots: np.ndarray, keyed: bool
-               ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Every (root, leaf) pair below ``roots``: the root's position, the leaf, and (if
-    ``keyed``) the least letter leading there as ``(size, mask)``, the canonical letter
-    order of ``GuardSpace.letter_key`` (masks as ``level_bits``). Top-down over
-    the levels, one entry per (root, node) with its least letter so far: extending a path
-    by a suffix keeps the order of two prefixes (sizes and masks add up, whatever the
-    order of the levels), so the least one is kept alone."""
+    ``keyed``) the least letter leading there as one integer, smaller for a smaller
+    letter in the canonical order of ``GuardSpace.letter_key``: its size above the bits
+    of the atoms it leaves out (masks as ``level_bits``; at most ``KEY_ATOMS`` atoms).
+    Top-down over the levels, one entry per (root, node) with its least letter so far:
+    extending a path by a suffix keeps the order of two prefixes (sizes and masks add up,
+    whatever the order of the levels), so the least one is kept alone."""
     n_atoms = len(d.atoms)
-    bits = d.bits
+    assert not keyed or n_atoms <= KEY_ATOMS
+    step = (np.int64(1) << np.int64(n_atoms)) - d.bits  # a level's atom taken: size + 1
     width = d.n_nodes + d.n_states + 1
     buckets: list[list[tuple[np.ndarray, ...]]] = [[] for _ in range(n_atoms + 1)]
-    zero = np.zeros(len(roots), dtype=np.int64)
-    _by_level(d, buckets, roots, np.arange(len(roots), dtype=np.int64), zero, zero)
+    start = np.full(len(roots), (1 << n_atoms) - 1, dtype=np.int64)  # no atom taken yet
+    _by_level(d, buckets, roots, np.arange(len(roots), dtype=np.int64), start)
 
     def least(level_items):
-        ref, owner, size, mask = (np.concatenate(x) for x in zip(*level_items, strict=True))
+        ref, owner, key = (np.concatenate(x) for x in zip(*level_items, strict=True))
         code = owner * width + ref + d.n_states
-        if keyed:
-            order = np.lexsort((-mask, size, code))
-            starts, _ = runs(code[order])
-            pick = order[starts]
-        else:
-            _, pick = np.unique(code, return_index=True)
-        return ref[pick], owner[pick], size[pick], mask[pick]
+        if not keyed:
+            code = distinct(code)
+            return code % width - d.n_states, code // width, code
+        order = np.argsort(code)
+        code, key = code[order], key[order]
+        starts, _ = runs(code)
+        return (code[starts] % width - d.n_states, code[starts] // width,
+                np.minimum.reduceat(key, starts))
 
     for lvl in range(n_atoms):
         if not buckets[lvl]:
             continue
-        ref, owner, size, mask = least(buckets[lvl])
+        ref, owner, key = least(buckets[lvl])
         buckets[lvl] = []
-        _by_level(d, buckets, d.lo[ref], owner, size, mask)
-        _by_level(d, buckets, d.hi[ref], owner, size + 1, mask | bits[lvl])
+        _by_level(d, buckets, d.lo[ref], owner, key)
+        _by_level(d, buckets, d.hi[ref], owner, key + step[lvl])
     if not buckets[n_atoms]:
         empty = np.zeros(0, dtype=np.int64)
-        return empty, empty, empty, empty
-    ref, owner, size, mask = least(buckets[n_atoms])
-    return owner, ~ref, size, mask
+        return empty, empty, empty
+    ref, owner, key = least(buckets[n_atoms])
+    return owner, ~ref, key
 
 
 def next_size(size: int, work: int) -> int:
@@ -291,8 +343,8 @@ def count_edges(d: Diagrams, stop_above: int | None = None) -> int:
 def edge_order(d: Diagrams, states: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Each state's targets in the order of their least letters: (position in
     ``states``, target), by position."""
-    owner, leaf, size, mask = leaf_paths(d, d.roots[states], keyed=True)
-    order = np.lexsort((-mask, size, owner))
+    owner, leaf, key = leaf_paths(d, d.roots[states], keyed=True)
+    order = np.lexsort((key, owner))
     return owner[order], leaf[order]
 
 

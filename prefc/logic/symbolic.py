@@ -36,7 +36,9 @@ FLAT_FROM = 20_000  # edge pairs (|E_a|·|E_b|) from which a product runs on edg
 CUBES_UP_TO = cubes.MAX_ATOMS  # atoms up to which those run on cube rows (prefc.logic.cubes)
 CUBES_PER_EDGE = 5.0  # row pairs per edge pair up to which they do (bench_ltlf.py: random)
 CUBES_SHARED = 1 / 3  # and the share of atoms both have: most row pairs of more do not meet
-DIAGRAMS_FROM = 200_000_000  # edge pairs from which a product runs on shared diagrams
+DIAGRAMS_DEGREE = 64.0  # product of the mean out-degrees from which products of FLAT_FROM
+# edge pairs run on shared diagrams (prefc.logic.diagrams): wide products, where a state's
+# targets multiply; deep, narrow ones (counter, nim) stay on rows (bench_ltlf.py)
 LAZY = (cubes.LazyEdges, diagrams.DiagramEdges)  # edges read off compact forms
 
 
@@ -410,7 +412,7 @@ def combine(dfas: Sequence[SymbolicDFA], op: Callable[[np.ndarray], np.ndarray],
     letter_keys = None
     if len(dfas) == 2:
         a, b = dfas
-        if _on_diagrams(a) or _on_diagrams(b) or a.n_edges * b.n_edges >= DIAGRAMS_FROM:
+        if _on_diagrams(a) or _on_diagrams(b) or _wide(a, b):
             got = _diagram_combine(a, b, op, deciding)
             if got is not None:
                 return got
@@ -491,6 +493,11 @@ def _cube_combine(a: SymbolicDFA, b: SymbolicDFA, op: Callable[[np.ndarray], np.
     return SymbolicDFA(atoms, cubes.LazyEdges(q, a.space), acc[reps], 0, a.space)
 
 
+def _wide(a: SymbolicDFA, b: SymbolicDFA) -> bool:
+    ea, eb = a.n_edges, b.n_edges
+    return ea * eb >= FLAT_FROM and ea * eb >= DIAGRAMS_DEGREE * a.n_states * b.n_states
+
+
 def _on_diagrams(d: SymbolicDFA) -> bool:
     return isinstance(d.edges, diagrams.DiagramEdges)
 
@@ -498,16 +505,19 @@ def _on_diagrams(d: SymbolicDFA) -> bool:
 def _diagrams_of(d: SymbolicDFA) -> diagrams.Diagrams | None:
     if isinstance(d.edges, diagrams.DiagramEdges):
         return d.edges.diagrams
-    c = _cube_form(d)
-    return None if c is None else diagrams.from_cubes(c.n, c.atoms, c.src, c.tgt, c.pos, c.neg)
+    if isinstance(d.edges, cubes.LazyEdges):
+        c = d.edges.cubes
+        return diagrams.from_cubes(c.n, c.atoms, c.src, c.tgt, c.pos, c.neg, d.space)
+    return diagrams.from_guards(d.edges, d.atoms, d.space)
 
 
 def _diagram_combine(a: SymbolicDFA, b: SymbolicDFA, op: Callable[[np.ndarray], np.ndarray],
                      deciding: bool | None) -> SymbolicDFA | None:
     """``combine`` of two DFAs on shared diagrams (``prefc.logic.diagram_product``); None
-    over more than ``CUBES_UP_TO`` atoms or too many state pairs."""
+    over more than ``diagrams.KEY_ATOMS`` atoms or too many state pairs."""
     atoms = tuple(sorted(set(a.atoms) | set(b.atoms)))
-    if len(atoms) > CUBES_UP_TO or a.n_states * b.n_states > diagram_product.MAX_PAIRS:
+    if (len(atoms) > diagrams.KEY_ATOMS
+            or a.n_states * b.n_states > diagram_product.MAX_PAIRS):
         return None
     da, db = _diagrams_of(a), _diagrams_of(b)
     if da is None or db is None:
@@ -515,7 +525,7 @@ def _diagram_combine(a: SymbolicDFA, b: SymbolicDFA, op: Callable[[np.ndarray], 
     stop_a, stop_b = ((sinks(a, deciding), sinks(b, deciding)) if deciding is not None
                       else (frozenset(), frozenset()))
     p = diagram_product.product(da, db, a.initial, b.initial, stop_a, stop_b,
-                                diagrams.ordered(atoms))
+                                diagrams.ordered(atoms, a.space))
     if p is None:
         return None
     acc_cols = np.stack([a.accepting[p.comps[:, 0]], b.accepting[p.comps[:, 1]]], axis=1)

@@ -25,7 +25,6 @@ import numpy as np
 
 from prefc.logic import symbolic as sym
 from prefc.logic.budget import current_limits
-from prefc.logic.diagrams import atom_order
 from prefc.logic.guards import SPACE, Guard, GuardSpace, paused_gc
 from prefc.logic.ltlf import Formula
 from prefc.logic.nnf import (
@@ -418,7 +417,9 @@ def ltlf_to_symbolic(f: Formula, atoms: Sequence[str] | None = None,
                      space: GuardSpace = SPACE) -> sym.SymbolicDFA:
     """The minimal, complete, canonically numbered symbolic DFA of ``f`` on non-empty words,
     over the powerset of ``atoms`` (default: the formula's own atoms)."""
-    with deep_enough(f), paused_gc(), atom_order(_appearance(f)):
+    for a in _appearance(f):  # the variable order of new atoms (prefc.logic.diagrams)
+        space.var(a)
+    with deep_enough(f), paused_gc():
         d = _build(f, _Scratch(f, space), canonical=True)
     names = tuple(sorted(set(atoms if atoms is not None else ()) | set(f.atoms)))
     return sym.SymbolicDFA(names, d.edges, np.asarray(d.accepting, dtype=bool), d.initial,
