@@ -54,6 +54,7 @@ def test_boolean_operations_on_diagrams_are_the_bdd_ones(c1, c2) -> None:
         assert isinstance(got.edges, diagrams.DiagramEdges)
         assert got.n_edges == want.n_edges  # counted on the diagram, before any guard exists
         assert got.same_as(want), (str(f), str(g), op.__name__)
+        assert [_keys(row) for row in got.edges] == [_keys(row) for row in want.edges]
         assert again.same_as(op(want, sf))
         assert negated.same_as(sym.complement(want))
 
@@ -90,6 +91,25 @@ def test_diagrams_of_guards_and_of_cube_rows_give_back_the_guards(case) -> None:
     assert (np.diff(got.level) <= 0).all()  # deepest level first
     inner = got.lo >= 0
     assert (got.level[got.lo[inner]] > got.level[inner]).all()
+
+
+def _keys(row) -> tuple[tuple[int, int], ...]:
+    return tuple((t, int(g)) for t, g in row)
+
+
+def _on_diagram_edges(d: sym.SymbolicDFA) -> sym.SymbolicDFA:
+    moves = diagrams.from_guards(d.edges, d.atoms, d.space)
+    return sym.SymbolicDFA(d.atoms, diagrams.DiagramEdges(moves, d.space), d.accepting,
+                           d.initial, d.space)
+
+
+def test_same_as_compares_the_moves_of_diagrams() -> None:
+    ga, gb = (ltlf_to_symbolic(read_formula(t), ["a", "b"]) for t in ("G a", "G b"))
+    assert np.array_equal(ga.accepting, gb.accepting)
+    da = _on_diagram_edges(ga)
+    assert da.same_as(ga) and ga.same_as(da) and da.same_as(_on_diagram_edges(ga))
+    assert not da.same_as(gb) and not gb.same_as(da)
+    assert not da.same_as(_on_diagram_edges(gb))
 
 
 def test_gfand_on_diagrams() -> None:

@@ -348,6 +348,33 @@ def edge_order(d: Diagrams, states: np.ndarray) -> tuple[np.ndarray, np.ndarray]
     return owner[order], leaf[order]
 
 
+def same_moves(a: Diagrams, b: Diagrams, space: GuardSpace) -> bool:
+    """Whether state ``q`` of ``a`` and of ``b`` move alike on every letter, for every
+    ``q`` (both ordered by ``space``): their diagrams, hash-consed together, have equal
+    roots."""
+    if a.n_states != b.n_states:
+        return False
+    atoms = ordered(set(a.atoms) | set(b.atoms), space)
+    at = {x: i for i, x in enumerate(atoms)}
+    shift = np.r_[np.zeros(a.n_nodes, dtype=np.int64), np.full(b.n_nodes, a.n_nodes)]
+    level = np.r_[np.array([at[x] for x in a.atoms], dtype=np.int64)[a.level],
+                  np.array([at[x] for x in b.atoms], dtype=np.int64)[b.level]]
+    order = np.argsort(-level, kind="stable")
+    index = np.empty(len(order), dtype=np.int64)
+    index[order] = np.arange(len(order))
+    leaves = ~np.arange(a.n_states, dtype=np.int64)
+
+    def joined(x: np.ndarray, y: np.ndarray, offset: np.ndarray) -> np.ndarray:
+        refs = np.r_[x, y]
+        return relabelled(np.where(refs >= 0, refs + offset, refs), index, leaves)
+
+    shift_roots = np.r_[np.zeros(a.n_states, dtype=np.int64), np.full(b.n_states, a.n_nodes)]
+    roots = rebuilt(level[order], joined(a.lo, b.lo, shift)[order],
+                    joined(a.hi, b.hi, shift)[order], joined(a.roots, b.roots, shift_roots),
+                    np.arange(a.n_states), len(atoms))[3]
+    return bool(np.array_equal(roots[:a.n_states], roots[a.n_states:]))
+
+
 # --------------------------------------------------------------------------------------------
 # Guards on demand
 # --------------------------------------------------------------------------------------------
@@ -377,11 +404,12 @@ class DiagramEdges(Sequence):
     """The per-state ``(target, guard)`` tuples of ``Diagrams``, built on first access;
     the counts and the sinks are read off the diagram."""
 
-    def __init__(self, diagrams: Diagrams, space: GuardSpace) -> None:
+    def __init__(self, diagrams: Diagrams, space: GuardSpace, n_edges: int | None = None
+                 ) -> None:
         self.diagrams = diagrams
         self.space = space
         self._built: list[Any] | None = None
-        self._n_edges: int | None = None
+        self._n_edges = n_edges
 
     def __len__(self) -> int:
         return self.diagrams.n_states

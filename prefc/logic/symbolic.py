@@ -78,14 +78,15 @@ class SymbolicDFA:
     def same_as(self, other: SymbolicDFA) -> bool:
         """Structural identity (numbering, guards, acceptance): for minimal canonical DFAs of
         one guard space, the same language."""
-        return (
-            self.space is other.space
-            and self.initial == other.initial
-            and np.array_equal(self.accepting, other.accepting)
-            and len(self.edges) == len(other.edges)
-            and all(_edge_keys(a) == _edge_keys(b)
-                    for a, b in zip(self.edges, other.edges, strict=True))
-        )
+        same = (self.space is other.space and self.initial == other.initial
+                and np.array_equal(self.accepting, other.accepting)
+                and len(self.edges) == len(other.edges))
+        if same and (_on_diagrams(self) or _on_diagrams(other)):
+            # the order of a state's edges follows from its moves (their least letters)
+            mine, theirs = _diagrams_of(self), _diagrams_of(other)
+            return diagrams.same_moves(mine, theirs, self.space)
+        return same and all(_edge_keys(a) == _edge_keys(b)
+                            for a, b in zip(self.edges, other.edges, strict=True))
 
     def is_empty(self) -> bool:
         """No non-empty word is accepted (every state is reachable, the initial rejects)."""
@@ -542,9 +543,9 @@ def _minimal_on_diagrams(d: diagrams.Diagrams, accepting: np.ndarray, initial: i
     acc = np.concatenate([accepting, [False]])
     q, reps = diagram_product.minimal(fresh, acc, n)
     limits = current_limits()
-    limits.check(q.n_states, 0 if limits.max_edges is None
-                 else diagrams.count_edges(q, limits.max_edges))
-    return SymbolicDFA(atoms, diagrams.DiagramEdges(q, space), acc[reps], 0, space)
+    n_edges = None if limits.max_edges is None else diagrams.count_edges(q, limits.max_edges)
+    limits.check(q.n_states, n_edges or 0)  # exact unless over the limit
+    return SymbolicDFA(atoms, diagrams.DiagramEdges(q, space, n_edges), acc[reps], 0, space)
 
 
 def _flat_combine(a: SymbolicDFA, b: SymbolicDFA, op: Callable[[np.ndarray], np.ndarray],
