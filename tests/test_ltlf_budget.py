@@ -163,6 +163,7 @@ def test_a_pair_product_layer_is_held_to_the_limit_before_it_is_built(monkeypatc
         return _ranges(start, count)
 
     monkeypatch.setattr(cubes, "ranges", spy)  # the layered product's
+    monkeypatch.setattr(sym, "DIAGRAMS_DEGREE", float("inf"))  # wide, yet on rows
     d = ltlf_to_symbolic(f)
     assert d.n_states == 4 ** 5  # the pending obligations: all distinguishable
     layer = max(built)
