@@ -126,10 +126,12 @@ def product(a: Diagrams, b: Diagrams, a_initial: int, b_initial: int,
         for lvl, code in reversed(new_codes):
             ids.append((lvl, code, np.arange(n_nodes, n_nodes + len(code))))
             n_nodes += len(code)
-        all_codes = np.concatenate([known_codes, ends, *(c for _, c, _ in ids)])
-        all_refs = np.concatenate([known_refs, end_refs, *(i for _, _, i in ids)])
-        order = np.argsort(all_codes, kind="stable")
-        known_codes, known_refs = all_codes[order], all_refs[order]
+        new = np.concatenate([ends, *(c for _, c, _ in ids)])
+        new_refs = np.concatenate([end_refs, *(i for _, _, i in ids)])
+        order = np.argsort(new)  # merged into the known ones, which are sorted
+        at = np.searchsorted(known_codes, new[order])
+        known_codes = np.insert(known_codes, at, new[order])
+        known_refs = np.insert(known_refs, at, new_refs[order])
         for (lvl, code, _), (c0, c1) in zip(ids, reversed(children), strict=True):
             levels.append(np.full(len(code), lvl, dtype=np.int64))
             los.append(known_refs[np.searchsorted(known_codes, c0)])
