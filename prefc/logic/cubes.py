@@ -11,10 +11,10 @@ a BFS layer; the product of complete disjoint guards stays complete and disjoint
 disjoint atoms ``prefc.logic.cube_pairs`` keeps one row per pair of edges instead; both
 are minimised by ``prefc.logic.cube_partition`` (hashing, every merge confirmed exactly).
 
-Cube rows rather than a shared multi-terminal BDD: they reuse the array machinery of the
-products and the partition, need no hash-consing, and measured enough (bench_ltlf.py, same
-runs: GFand n=16 in 19 s where MONA took 60 s, the BDD edges over 60 s). BDD guards
-(``LazyEdges``) are built only when a consumer reads the edges.
+Rows serve the narrow products, whose states have few targets each (counter, nim); wide
+ones, whose targets multiply, run on shared diagrams instead (``prefc.logic.diagrams``:
+GFand n=16 in 0.2 s there, 15 s on pairs of edges, same run). BDD guards (``LazyEdges``)
+are built only when a consumer reads the edges.
 """
 
 from __future__ import annotations

@@ -7,10 +7,13 @@ initial state is rejecting. ``minimize`` numbers states in the same canonical BF
 explicit ``minimize`` over the powerset alphabet (a state's targets in the order of their least
 letters), so ``to_explicit`` of a minimal symbolic DFA is the explicit minimal DFA.
 
-Large products of two DFAs over at most 62 atoms keep their edges compact (``LazyEdges``:
-rows of cubes, ``prefc.logic.cubes``, or of pairs of edges, ``prefc.logic.cube_pairs``) and
-are minimised on them; the ``(target, guard)`` tuples are built when a consumer first reads
-``edges``, while ``n_states``, ``n_edges`` and further products need none.
+Large products of two DFAs keep their edges compact and are minimised on them: wide ones
+(the targets of a state multiply) on shared diagrams whose leaves are the targets
+(``DiagramEdges``, ``prefc.logic.diagrams``), narrow ones over at most 62 atoms on rows
+(``LazyEdges``: of cubes, ``prefc.logic.cubes``, or of pairs of edges,
+``prefc.logic.cube_pairs``). The ``(target, guard)`` tuples are built when a consumer
+first reads ``edges``, while ``n_states``, ``n_edges``, ``same_as`` and further products
+need none.
 """
 
 from __future__ import annotations
