@@ -226,7 +226,7 @@ def _canonical_order(d: Diagrams, start: int) -> tuple[np.ndarray, np.ndarray]:
     new_id[start] = 0
     order = [np.array([start], dtype=np.int64)]
     queue, head, count, size = order[0], 0, 1, 1
-    while count < n_reached:
+    while count < n_reached and head < len(queue):
         batch = queue[head:head + size]
         _, leaf = edge_order(d, batch)
         size = next_size(size, len(leaf))

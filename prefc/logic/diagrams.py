@@ -1,12 +1,12 @@
 """Shared multi-terminal decision diagrams: the moves of DFAs whose states reach too many
 targets for a guard per edge.
 
-One state's moves are a reduced ordered diagram over the sorted atoms (the i-th atom is
-tested at level i) whose leaves are its successor states, and all states share one node
-table, hash-consed: equal subfunctions are one node. A conjunction of independent parts
+One state's moves are a reduced ordered diagram over the atoms (``atoms[i]`` is tested at
+level i) whose leaves are its successor states, and all states share one node table,
+hash-consed: equal subfunctions are one node. A conjunction of independent parts
 multiplies the targets of a state, not the nodes: case_08_50_05 of the random
 conjunctions (eight parts over 28 atoms) has 49,152 states with ≈1.85·10⁹ guarded edges,
-which no row per edge holds, and MONA's automaton of it has 974,848 such nodes.
+which no row per edge holds, in 925,696 nodes (MONA's automaton: 974,848 BDD nodes).
 
 A reference is a node index (≥ 0) or a leaf ``~state`` (< 0). Nodes are stored deepest
 level first, so every node's children come before it, and a level is one slice.
