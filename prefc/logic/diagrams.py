@@ -375,6 +375,25 @@ def same_moves(a: Diagrams, b: Diagrams, space: GuardSpace) -> bool:
     return bool(np.array_equal(roots[:a.n_states], roots[a.n_states:]))
 
 
+def table(d: Diagrams, bits: np.ndarray, column: dict[str, int]) -> np.ndarray:
+    """The successor of every state on every letter (``bits[i, column[a]]``: atom ``a``
+    is in letter ``i``), one level of all the diagrams at a time, in chunks of states."""
+    at = np.array([column[a] for a in d.atoms] or [0], dtype=np.int64)
+    n_letters = bits.shape[0]
+    out = np.empty((d.n_states, n_letters), dtype=np.int32)
+    step = max(1, PAIRS_PER_BATCH // max(1, n_letters))
+    for start in range(0, d.n_states, step):
+        refs = np.repeat(d.roots[start:start + step, None], n_letters, axis=1)
+        inner = np.flatnonzero(refs >= 0)
+        while len(inner):
+            ref = refs.flat[inner]
+            taken = bits[inner % n_letters, at[d.level[ref]]]
+            refs.flat[inner] = np.where(taken, d.hi[ref], d.lo[ref])
+            inner = inner[refs.flat[inner] >= 0]
+        out[start:start + step] = ~refs
+    return out
+
+
 # --------------------------------------------------------------------------------------------
 # Guards on demand
 # --------------------------------------------------------------------------------------------

@@ -124,6 +124,8 @@ def explicit_table(d: SymbolicDFA, letters: Sequence[Letter]) -> np.ndarray:
     bits = np.zeros((len(letters), len(col)), dtype=bool)
     for i, x in enumerate(letters):
         bits[i, [col[a] for a in x]] = True
+    if isinstance(d.edges, diagrams.DiagramEdges):
+        return diagrams.table(d.edges.diagrams, bits, col)
     delta = np.full((d.n_states, len(letters)), -1, dtype=np.int32)
     for q, edges in enumerate(d.edges):
         for target, guard in edges:
