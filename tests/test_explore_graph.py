@@ -5,6 +5,7 @@ numerators, letters — on deep, wide, modular and random models."""
 from __future__ import annotations
 
 import re
+from fractions import Fraction
 from pathlib import Path
 
 import numpy as np
@@ -12,13 +13,14 @@ import pytest
 from hypothesis import given, settings
 
 import prefc.mdp.build as build_module
+import prefc.mdp.codes as codes_module
 import prefc.mdp.expand as expand_module
 import prefc.mdp.explore as explore_module
 import prefc.mdp.graph_explore as graph_module
 import prefc.mdp.tables as tables_module
 from prefc.base.diagnostics import PrefcError
 from prefc.compiler import Options, compile_file
-from prefc.mdp.explicit import ExplicitMDP
+from prefc.mdp.explicit import ExplicitMDP, exact_texts
 
 from .mdp_util import build
 from .test_mdp_modules_hypothesis import models, to_text
@@ -304,6 +306,48 @@ def test_the_hashed_code_index_maps_every_code_it_was_given() -> None:
                                 np.array(list(ref)[:100])])
         assert index.lookup(probe).tolist() == [ref.get(c, -1) for c in probe.tolist()]
     assert 2 * len(ref) <= len(index.keys)
+
+
+def test_the_dense_code_index_maps_every_code_it_was_given() -> None:
+    """The dense index (zeroed table of id + 1) against a dict, id 0 included."""
+    rng = np.random.default_rng(3)
+    index = graph_module.CodeIndex(1 << 16, 1 << 16)
+    codes = rng.permutation(1 << 16)[:5000]
+    index.add(codes[:3000], np.arange(3000))
+    index.add(codes[3000:], np.arange(3000, 5000))
+    probe = rng.integers(0, 1 << 16, 4000)
+    ref = dict(zip(codes.tolist(), range(5000), strict=True))
+    assert index.lookup(probe).tolist() == [ref.get(c, -1) for c in probe.tolist()]
+    assert index.lookup(codes[:1]).tolist() == [0]
+
+
+def test_the_chunked_range_helpers_equal_their_plain_forms(monkeypatch) -> None:
+    """take_ranges and remap, with chunks of 7 entries, against indexing with ranges()."""
+    monkeypatch.setattr(codes_module, "CHUNK", 7)
+    rng = np.random.default_rng(5)
+    lengths = rng.integers(0, 5, 60)
+    lengths[:3] = 0
+    starts = rng.integers(0, 100, 60)
+    a, b = rng.integers(-1, 50, 110), rng.random(110)
+    idx = codes_module.ranges(starts, lengths)
+    got_a, got_b = codes_module.take_ranges([a, b], starts, lengths)
+    assert got_a.tolist() == a[idx].tolist() and got_b.tolist() == b[idx].tolist()
+    assert [x.tolist() for x in codes_module.take_ranges([a], starts, lengths * 0)] == [[]]
+    table = rng.permutation(50)
+    assert codes_module.remap(a.copy(), table).tolist() == [
+        -1 if x < 0 else int(table[x]) for x in a.tolist()]
+    assert codes_module.offsets(lengths).tolist() == [0, *np.cumsum(lengths).tolist()]
+
+
+@pytest.mark.parametrize("num", [[1, 2, 1, 0, 3], [1, 2, 1, 0, 3, 1 << 40], [-1, 2, 1]])
+def test_exact_texts_by_counting_equal_those_by_sorting(num) -> None:
+    """The counting path (numerators in a short range) and the sorting one give the same
+    texts: every entry whose float is not exact, with its fraction."""
+    den = 3 if max(num) < 10 else 3 << 40
+    got = exact_texts(np.array(num, dtype=np.int64), den)
+    want = {i: f"{Fraction(x, den).numerator}/{Fraction(x, den).denominator}"
+            for i, x in enumerate(num) if Fraction(repr(x / den)) != Fraction(x, den)}
+    assert got == want and got
 
 
 # the first `[a]` command reads x and y (4503 valuations: more than a first table covers),

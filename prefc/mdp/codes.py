@@ -10,7 +10,9 @@ class CodeIndex:
     linear probing, probed for a whole array of codes at once (at most half full)."""
 
     def __init__(self, space: int, dense_limit: int):
-        self.dense = np.full(space, -1, dtype=np.int32) if space <= dense_limit else None
+        # the dense table holds id + 1 (0: absent), so that it starts as zeroed memory the
+        # system maps page by page as codes land there, not as a table filled up front
+        self.dense = np.zeros(space, dtype=np.int32) if space <= dense_limit else None
         self.n = 0
         self._alloc(1 << 12)
 
@@ -25,7 +27,9 @@ class CodeIndex:
 
     def lookup(self, codes: np.ndarray) -> np.ndarray:
         if self.dense is not None:
-            return self.dense[codes].astype(np.int64)
+            out = self.dense[codes].astype(np.int64)
+            out -= 1
+            return out
         out = np.full(codes.shape, -1, dtype=np.int64)
         pending = np.arange(len(codes))
         slot = self._slot(codes)
@@ -41,7 +45,7 @@ class CodeIndex:
     def add(self, codes: np.ndarray, ids: np.ndarray) -> None:
         """Add new codes (distinct, not in the index yet)."""
         if self.dense is not None:
-            self.dense[codes] = ids
+            self.dense[codes] = ids + 1
             return
         if 2 * (self.n + len(codes)) > len(self.keys):
             cap = len(self.keys)
@@ -66,6 +70,9 @@ class CodeIndex:
             codes, ids, slot = codes[~won], ids[~won], (slot[~won] + 1) & mask
 
 
+CHUNK = 1 << 20  # entries per step of the chunked helpers: temporaries stay small
+
+
 def ranges(starts: np.ndarray, lengths: np.ndarray) -> np.ndarray:
     """The concatenation of ``arange(s, s + n)`` for each (s, n)."""
     keep = lengths > 0
@@ -75,7 +82,41 @@ def ranges(starts: np.ndarray, lengths: np.ndarray) -> np.ndarray:
     out = np.ones(int(n.sum()), dtype=np.int64)
     out[0] = s[0]
     out[(np.cumsum(n) - n)[1:]] = s[1:] - s[:-1] - n[:-1] + 1
-    return np.cumsum(out)
+    return np.cumsum(out, out=out)
+
+
+def take_ranges(arrays: list[np.ndarray], starts: np.ndarray, lengths: np.ndarray
+                ) -> list[np.ndarray]:
+    """``[a[ranges(starts, lengths)] for a in arrays]``, some ranges at a time into the
+    outputs (the index array of all the entries is never built)."""
+    ends = offsets(lengths)
+    outs = [np.empty(int(ends[-1]), dtype=a.dtype) for a in arrays]
+    if not ends[-1]:
+        return outs
+    cuts = np.unique(np.searchsorted(ends, np.arange(0, ends[-1], CHUNK), side="right") - 1)
+    for a, b in zip(cuts.tolist(), [*cuts[1:].tolist(), len(lengths)], strict=True):
+        idx = ranges(starts[a:b], lengths[a:b])
+        for src, out in zip(arrays, outs, strict=True):
+            np.take(src, idx, out=out[ends[a] : ends[b]])
+    return outs
+
+
+def remap(values: np.ndarray, table: np.ndarray) -> np.ndarray:
+    """``values`` replaced, in place, by ``table[values]`` (-1 stays -1), a chunk at a time."""
+    ext = np.append(table, -1)
+    for lo in range(0, len(values), CHUNK):
+        part = values[lo : lo + CHUNK]
+        np.take(ext, part, out=part, mode="wrap")
+    return values
+
+
+def offsets(lengths: np.ndarray) -> np.ndarray:
+    """``[0, l0, l0 + l1, ...]`` (int64): the start of each range and the end of the last,
+    written into one array (no concatenated copies of a long cumsum)."""
+    out = np.empty(len(lengths) + 1, dtype=np.int64)
+    out[0] = 0
+    np.cumsum(lengths, out=out[1:])
+    return out
 
 
 def owners(lengths: np.ndarray) -> np.ndarray:
@@ -84,7 +125,8 @@ def owners(lengths: np.ndarray) -> np.ndarray:
     if not total:
         return np.empty(0, dtype=np.int64)
     ends = np.cumsum(lengths)[:-1]
-    return np.cumsum(np.bincount(ends[ends < total], minlength=total))
+    out = np.bincount(ends[ends < total], minlength=total)
+    return np.cumsum(out, out=out)
 
 
 def distinct(a: np.ndarray) -> np.ndarray:

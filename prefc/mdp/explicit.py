@@ -91,7 +91,13 @@ def exact_texts(num: np.ndarray | None, den: int) -> dict[int, str]:
     """Entries whose shortest float text is not their exact value -> "n/d"."""
     if num is None or not len(num):
         return {}
-    uniq, inv = np.unique(num, return_inverse=True)
+    hi = int(num.max())
+    # numerators in a short range (as are most: 0 <= num <= den): counted, not sorted
+    small = int(num.min()) >= 0 and hi <= max(1 << 16, len(num) // 4)
+    if small:
+        uniq = np.flatnonzero(np.bincount(num, minlength=hi + 1))
+    else:
+        uniq, inv = np.unique(num, return_inverse=True)
     inexact = np.zeros(len(uniq), dtype=bool)
     texts = []
     for i, u in enumerate(uniq.tolist()):
@@ -100,6 +106,10 @@ def exact_texts(num: np.ndarray | None, den: int) -> dict[int, str]:
         inexact[i] = Fraction(repr(float(f))) != f
     if not inexact.any():
         return {}
+    if small:
+        slot = np.zeros(hi + 1, dtype=np.int64)
+        slot[uniq] = np.arange(len(uniq))
+        inv = slot[num]
     where = np.flatnonzero(inexact[inv])
     text_arr = np.asarray(texts, dtype=object)
     return dict(zip(where.tolist(), text_arr[inv[where]].tolist(), strict=True))

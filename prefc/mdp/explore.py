@@ -24,7 +24,7 @@ import scipy.sparse as sp
 
 from prefc.base import progress
 from prefc.base.diagnostics import Diagnostic, PrefcError, Reporter
-from prefc.mdp.codes import CodeIndex
+from prefc.mdp.codes import CodeIndex, offsets
 from prefc.mdp.expand import Expander
 from prefc.mdp.explicit import ExplicitMDP, exact_texts, letters_from_truth
 from prefc.mdp.graph_explore import (
@@ -39,7 +39,7 @@ from prefc.mdp.graph_explore import (
 from prefc.spec.model import SymbolicModel
 from prefc.spec.values import Env
 
-DENSE_INDEX_LIMIT = 1 << 24  # valuation spaces up to this size use a dense code -> id table
+DENSE_INDEX_LIMIT = 1 << 26  # valuation spaces up to this size use a dense code -> id table
 ENTRIES_PER_CHUNK = 4_000_000
 FULL_SPACE_LIMIT = 1 << 20  # valuation spaces up to this size are expanded whole, at once
 
@@ -116,36 +116,44 @@ def _explore_levels(model: SymbolicModel, ex: Expander, max_states: int) -> Expl
 # -- assembling the MDP -----------------------------------------------------------------------
 
 
-def _exact(prob: np.ndarray, den: int) -> tuple[np.ndarray, np.ndarray | None, int]:
-    """Snap probabilities to multiples of 1/den; returns (floats, numerators or None, den)."""
+EXACT_CHUNK = 1 << 20  # probabilities snapped this many at a time (no full-size temporaries)
+
+
+def _numerators(prob: np.ndarray, den: int) -> np.ndarray | None:
+    """The probabilities as multiples of 1/den (floats holding integers), or None if den is
+    not known or some probability is not within 1e-3/den of such a multiple."""
     if den <= 0 or den > 10**12 or not len(prob):
-        return prob, None, 0
-    scaled = prob * den
-    num = np.rint(scaled)
-    if np.abs(scaled - num).max() > 1e-3:
-        return prob, None, 0
-    num_i = num.astype(np.int64)
-    return num_i / den, num_i, den
+        return None
+    out = np.empty(len(prob))
+    for lo in range(0, len(prob), EXACT_CHUNK):
+        scaled = prob[lo : lo + EXACT_CHUNK] * den
+        num = np.rint(scaled)
+        if np.abs(scaled - num).max() > 1e-3:
+            return None
+        out[lo : lo + EXACT_CHUNK] = num
+    return out
 
 
 def _assemble(model: SymbolicModel, ex: Expander, res: Explored) -> ExplicitMDP:
     n_known = len(res.codes)
     n = n_known + 1
     terminal = n_known
-    succ = np.where(res.succ < 0, terminal, res.succ)
-    indptr = np.concatenate([[0], np.cumsum(res.row_nnz)]).astype(np.int64)
-    prob, num, den = _exact(res.prob, res.den)
+    succ = res.succ
+    succ[succ < 0] = terminal
+    indptr = offsets(res.row_nnz)
+    data = _numerators(res.prob, res.den)
     shape = (len(res.row_state), n)
-    if num is not None:  # sort columns with the exact numerators (< 2^53) as the data
-        mat = sp.csr_matrix((num.astype(np.float64), succ, indptr), shape=shape)
+    num, den = None, 0
+    if data is not None:  # sort columns with the exact numerators (< 2^53) as the data
+        mat = sp.csr_matrix((data, succ, indptr), shape=shape)
         mat.sort_indices()
-        num = mat.data.astype(np.int64)
-        mat.data = num / den
+        num, den = mat.data.astype(np.int64), res.den
+        np.divide(mat.data, den, out=mat.data)
     else:
-        mat = sp.csr_matrix((prob, succ, indptr), shape=shape)
+        mat = sp.csr_matrix((res.prob, succ, indptr), shape=shape)
         mat.sort_indices()
     counts = np.bincount(res.row_state, minlength=n)
-    row_starts = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+    row_starts = offsets(counts)
     valuations = ex.decode(res.codes, extra=1)
     vals = valuations[:n_known]
     atoms = tuple(model.props)

@@ -27,7 +27,16 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import breadth_first_order
 
 from prefc.base import progress
-from prefc.mdp.codes import CodeIndex, distinct, level_order, owners, ranges
+from prefc.mdp.codes import (
+    CodeIndex,
+    distinct,
+    level_order,
+    offsets,
+    owners,
+    ranges,
+    remap,
+    take_ranges,
+)
 from prefc.mdp.expand import EXACT_VALUES_LIMIT, Expander
 from prefc.spec.model import SymbolicModel
 from prefc.spec.values import EvalError
@@ -522,7 +531,7 @@ class GraphExplorer:
     # -- canonical numbering
     def _finish(self) -> Explored:
         row_action, row_nnz, succ_all, prob_all = (np.concatenate(p) for p in self.store)
-        row_ptr = np.concatenate([[0], np.cumsum(row_nnz)]).astype(np.int64)
+        row_ptr = offsets(row_nnz)
         if not self.speculated:  # the ids are the BFS numbering already
             order = np.arange(self.n_ids, dtype=np.int64)
         else:
@@ -582,10 +591,8 @@ class GraphExplorer:
         else:
             rows = ranges(r0, nr)
             row_action_, nnz = row_action[rows], row_nnz[rows]
-            ent = ranges(row_ptr[rows], nnz)
-            s = succ_all[ent]
-            succ = np.where(s >= 0, canon[np.maximum(s, 0)], -1)
-            prob = prob_all[ent]
+            succ, prob = take_ranges([succ_all, prob_all], row_ptr[rows], nnz)
+            remap(succ, canon)
         dead = distinct(np.concatenate(self.dead)) if self.dead else np.empty(0, np.int64)
         dead = np.sort(canon[dead[self.reached[dead]]])
         codes = self.code[order]
