@@ -137,3 +137,53 @@ def gather_slots(cmds: list[Command], choice: np.ndarray, state: np.ndarray, per
         P[:kc, sel], D[:kc, sel], E[:kc, sel] = (slots.P[:, pos], slots.D[:, pos],
                                                  slots.E[:, pos])
     return Slots(P, D, E)
+
+
+def _entry_order(st: np.ndarray, grp: np.ndarray, succ: np.ndarray, n_groups: int,
+                 space: int) -> np.ndarray:
+    """``np.lexsort((succ, grp, st))``: one stable sort of a combined key where it fits in
+    an int64 (several times faster than three sorts)."""
+    n = int(st.max()) + 1 if len(st) else 0
+    if n * n_groups * (space + 1) >= 1 << 62:
+        return np.lexsort((succ, grp, st))
+    key = st * n_groups
+    key += grp
+    key *= space + 1
+    key += succ
+    key += 1
+    return np.argsort(key, kind="stable")
+
+
+def merged_rows(parts: list[list[np.ndarray]], group_action: list[int], space: int
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``(row_state, row_action, indptr, succ, prob)`` of a block's transition entries
+    ``parts`` (state, group, successor, probability): sorted by (state, group, successor),
+    equal entries merged (probabilities summed in that order), one row per (state, group)."""
+    st_parts, grp_parts, succ_parts, prob_parts = parts
+    if not st_parts:
+        st = grp = succ = np.empty(0, dtype=np.int64)
+        prob = np.empty(0)
+    else:
+        st, grp = np.concatenate(st_parts), np.concatenate(grp_parts)
+        succ, prob = np.concatenate(succ_parts), np.concatenate(prob_parts)
+    order = _entry_order(st, grp, succ, len(group_action), space)
+    st, grp, succ, prob = st[order], grp[order], succ[order], prob[order]
+    if len(st):
+        new = np.ones(len(st), dtype=bool)
+        new[1:] = (st[1:] != st[:-1]) | (grp[1:] != grp[:-1]) | (succ[1:] != succ[:-1])
+        starts = np.flatnonzero(new)
+        prob = np.add.reduceat(prob, starts)
+        st, grp, succ = st[starts], grp[starts], succ[starts]
+        row_new = np.ones(len(st), dtype=bool)
+        row_new[1:] = (st[1:] != st[:-1]) | (grp[1:] != grp[:-1])
+        row_starts = np.flatnonzero(row_new)
+    else:
+        row_starts = np.empty(0, dtype=np.int64)
+    row_state = st[row_starts]
+    row_action = (
+        np.asarray(group_action, dtype=np.int32)[grp[row_starts]]
+        if len(row_starts)
+        else np.empty(0, dtype=np.int32)
+    )
+    indptr = np.append(row_starts, len(st)).astype(np.int64)
+    return row_state, row_action, indptr, succ, prob

@@ -27,7 +27,7 @@ import numpy as np
 
 from prefc.base.diagnostics import Label, Reporter
 from prefc.base.source import Span
-from prefc.mdp.combine import Slots, enabled_pairs, gather_slots
+from prefc.mdp.combine import Slots, enabled_pairs, gather_slots, merged_rows
 from prefc.mdp.stacked import stacked_choices
 from prefc.mdp.tables import (
     CommandList,
@@ -573,33 +573,8 @@ class Expander:
             succ_parts.append(np.full(len(tidx), -1, dtype=np.int64))
             prob_parts.append(np.ones(len(tidx)))
             group_action.append(m.actions.index(END_ACTION))
-        if not st_parts:
-            st = grp = succ = np.empty(0, dtype=np.int64)
-            prob = np.empty(0)
-        else:
-            st, grp = np.concatenate(st_parts), np.concatenate(grp_parts)
-            succ, prob = np.concatenate(succ_parts), np.concatenate(prob_parts)
-        order = np.lexsort((succ, grp, st))
-        st, grp, succ, prob = st[order], grp[order], succ[order], prob[order]
-        # merge equal (state, group, successor)
-        if len(st):
-            new = np.ones(len(st), dtype=bool)
-            new[1:] = (st[1:] != st[:-1]) | (grp[1:] != grp[:-1]) | (succ[1:] != succ[:-1])
-            starts = np.flatnonzero(new)
-            prob = np.add.reduceat(prob, starts)
-            st, grp, succ = st[starts], grp[starts], succ[starts]
-            row_new = np.ones(len(st), dtype=bool)
-            row_new[1:] = (st[1:] != st[:-1]) | (grp[1:] != grp[:-1])
-            row_starts = np.flatnonzero(row_new)
-        else:
-            row_starts = np.empty(0, dtype=np.int64)
-        row_state = st[row_starts]
-        row_action = (
-            np.asarray(group_action, dtype=np.int32)[grp[row_starts]]
-            if len(row_starts)
-            else np.empty(0, dtype=np.int32)
-        )
-        indptr = np.append(row_starts, len(st)).astype(np.int64)
+        row_state, row_action, indptr, succ, prob = merged_rows(parts, group_action,
+                                                                self.space)
         # deadlocks: active states without any choice
         has = np.zeros(n, dtype=bool)
         has[row_state] = True
