@@ -14,6 +14,7 @@ from hypothesis import given, settings
 
 import prefc.mdp.build as build_module
 import prefc.mdp.codes as codes_module
+import prefc.mdp.combine as combine_module
 import prefc.mdp.expand as expand_module
 import prefc.mdp.explore as explore_module
 import prefc.mdp.graph_explore as graph_module
@@ -337,6 +338,17 @@ def test_the_chunked_range_helpers_equal_their_plain_forms(monkeypatch) -> None:
     assert codes_module.remap(a.copy(), table).tolist() == [
         -1 if x < 0 else int(table[x]) for x in a.tolist()]
     assert codes_module.offsets(lengths).tolist() == [0, *np.cumsum(lengths).tolist()]
+
+
+@pytest.mark.parametrize("space", [50, 1 << 60])
+def test_entries_are_ordered_as_by_lexsort(space) -> None:
+    """The combined-key order (small spaces) and the fallback (a key past 2^62) are
+    np.lexsort((succ, grp, st)), ties in their first order (the merge sums in it)."""
+    rng = np.random.default_rng(11)
+    st, grp = rng.integers(0, 30, 2000), rng.integers(0, 6, 2000)
+    succ = rng.integers(-1, 50, 2000)
+    got = combine_module._entry_order(st, grp, succ, 6, space)
+    assert got.tolist() == np.lexsort((succ, grp, st)).tolist()
 
 
 @pytest.mark.parametrize("num", [[1, 2, 1, 0, 3], [1, 2, 1, 0, 3, 1 << 40], [-1, 2, 1]])

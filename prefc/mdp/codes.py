@@ -7,7 +7,8 @@ import numpy as np
 
 class CodeIndex:
     """State code -> id: a dense table for small valuation spaces, else a hash table with
-    linear probing, probed for a whole array of codes at once (at most half full)."""
+    linear probing, probed for a whole array of codes at once (at most a quarter full:
+    few rounds of probing, each a few numpy calls on the codes still unplaced)."""
 
     def __init__(self, space: int, dense_limit: int):
         # the dense table holds id + 1 (0: absent), so that it starts as zeroed memory the
@@ -47,9 +48,9 @@ class CodeIndex:
         if self.dense is not None:
             self.dense[codes] = ids + 1
             return
-        if 2 * (self.n + len(codes)) > len(self.keys):
+        if 4 * (self.n + len(codes)) > len(self.keys):
             cap = len(self.keys)
-            while 2 * (self.n + len(codes)) > cap:
+            while 4 * (self.n + len(codes)) > cap:
                 cap *= 2
             old_keys, old_vals = self.keys, self.vals
             used = old_keys >= 0

@@ -107,6 +107,7 @@ class Expander:
         # commands (ids) whose constant probabilities the recording caller has seen used
         # on a reachable state: their further uses need no records
         self.settled: set[int] = set()
+        self.settled_stacks: set[tuple[int, int]] = set()  # (module, action): all settled
         self.names = [v.name for v in model.variables]
         self.position = {n: i for i, n in enumerate(self.names)}
         self.lo = np.array([v.lo for v in model.variables], dtype=np.int64)

@@ -65,7 +65,7 @@ def stacked_choices(ex: Expander, ai: int, mods: list[int], env: Env, active: np
     for j, st in enumerate(stacks):
         cmds = ex.m.modules[mods[j]].sync[ai]
         slot_sets.append(_slots(ex, cmds, st, keys[j], guards[j], choice[j], state, env))
-        if ex.exact_ok or ex.record is not None:
+        if (ex.exact_ok or ex.record is not None) and not _settled(ex, mods[j], ai, cmds):
             _account(ex, cmds, st, choice[j], state, slot_sets[-1][0], env, len(stacks) == 1)
     P, D, E = slot_sets[0]
     D = codes[state][None, :] + D
@@ -161,6 +161,18 @@ def _slots(ex: Expander, cmds: list[Command], st: StackTable | CommandList, key,
         kc = P_c.shape[0]
         P[:kc, sel], D[:kc, sel], E[:kc, sel] = P_c, D_c, E_c
     return P, D, E
+
+
+def _settled(ex: Expander, mi: int, ai: int, cmds: list[Command]) -> bool:
+    """Whether accounting for the commands would do nothing: every one is settled (its
+    constant probabilities seen used on a reachable state) and has no other probability."""
+    if (mi, ai) in ex.settled_stacks:
+        return True
+    if all(id(c) in ex.settled and all(br.prob is None or br.prob.is_const
+                                       for br in c.branches) for c in cmds):
+        ex.settled_stacks.add((mi, ai))
+        return True
+    return False
 
 
 def _account(ex: Expander, cmds: list[Command], st: StackTable | CommandList,
