@@ -4,6 +4,7 @@ numerators, letters — on deep, wide, modular and random models."""
 
 from __future__ import annotations
 
+import dataclasses
 import re
 from fractions import Fraction
 from pathlib import Path
@@ -288,6 +289,19 @@ def test_a_tabulated_action_is_one_gather(monkeypatch) -> None:
     assert (step.D[:, 0] == 1).all() and step.bad is not None and step.bad.tolist() == [
         [False] * 3000 + [True]]  # x' = 3001 is out of range (where the guard is false)
     assert step.guard.tolist() == [[True] * 3000 + [False]]
+
+
+def test_valuations_are_decoded_when_first_read() -> None:
+    """An explored MDP's valuations are a function until read; then the array of every
+    state's variables (s⊥ all -1), kept, and carried over by dataclasses.replace."""
+    mdp = build(WIDE, check_termination=False)
+    assert callable(mdp.__dict__["_valuations"])
+    vals = mdp.valuations
+    assert vals is mdp.valuations and vals.shape == (mdp.n_states, 1)
+    assert sorted(vals[:-1, 0].tolist()) == list(range(mdp.n_states - 1))
+    assert vals[-1].tolist() == [-1] and vals.flags.f_contiguous
+    assert dataclasses.replace(mdp).valuations is vals
+    assert ExplicitMDP.valuations is None  # the field's default
 
 
 def test_the_hashed_code_index_maps_every_code_it_was_given() -> None:

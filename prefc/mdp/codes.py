@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+
+FLOAT_EXACT = 1 << 52  # codes below this divide exactly as binary64
 
 
 class CodeIndex:
@@ -160,3 +164,31 @@ def level_order(starts: np.ndarray, ends: np.ndarray, succ: np.ndarray, max_leve
         seen[frontier] = True
         levels.append(frontier)
     return np.concatenate(levels)
+
+
+def decode_codes(codes: np.ndarray, lo: np.ndarray, radix: np.ndarray, extra: int = 0
+                 ) -> np.ndarray:
+    """The valuations (one row per state) of mixed-radix codes (variable 0 the most
+    significant digit, value = digit + ``lo``), and ``extra`` more rows of -1 (s⊥);
+    column-major (Fortran order): each variable's column is contiguous, and no transposing
+    copy is made."""
+    n, k = len(codes), len(radix)
+    # filled one variable at a time, as rows of the transpose (columns of a row-major
+    # array are strided: writing them costs several times more)
+    out_t = np.empty((k, n + extra), dtype=np.int64)
+    out_t[:, n:] = -1
+    if not k:
+        return out_t.T
+    if math.prod(radix.tolist()) <= FLOAT_EXACT:  # float division is exact, and faster
+        q, qq, rest = codes.astype(np.float64), np.empty(n), np.empty(n)
+        for i in range(k - 1, -1, -1):
+            r = float(radix[i])
+            np.floor(np.divide(q, r, out=qq), out=qq)
+            out_t[i, :n] = np.subtract(q, np.multiply(qq, r, out=rest), out=rest)
+            q, qq = qq, q
+    else:
+        q = codes
+        for i in range(k - 1, -1, -1):
+            q, out_t[i, :n] = np.divmod(q, radix[i])
+    out_t[:, :n] += lo[:, None]
+    return out_t.T

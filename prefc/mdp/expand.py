@@ -27,6 +27,7 @@ import numpy as np
 
 from prefc.base.diagnostics import Label, Reporter
 from prefc.base.source import Span
+from prefc.mdp.codes import FLOAT_EXACT, decode_codes
 from prefc.mdp.combine import Slots, enabled_pairs, gather_slots, merged_rows
 from prefc.mdp.stacked import stacked_choices
 from prefc.mdp.tables import (
@@ -52,7 +53,6 @@ from prefc.spec.model import (
 )
 from prefc.spec.values import CExpr, Env, EvalError, failed_states, format_value
 
-FLOAT_EXACT = 1 << 52  # codes below this divide exactly as binary64
 EXACT_VALUES_LIMIT = 256  # more distinct values of a probability in one block: not exact
 Record = tuple[Command, Branch | None, np.ndarray, np.ndarray | None]
 
@@ -141,29 +141,8 @@ class Expander:
 
     # -- codes <-> valuations
     def decode(self, codes: np.ndarray, extra: int = 0) -> np.ndarray:
-        """The valuations (one row per state) of the codes ``codes``, and ``extra`` more
-        rows of -1 (s⊥); column-major (Fortran order): each variable's column is contiguous,
-        and no transposing copy is made."""
-        n, k = len(codes), len(self.mult)
-        # filled one variable at a time, as rows of the transpose (columns of a row-major
-        # array are strided: writing them costs several times more)
-        out_t = np.empty((k, n + extra), dtype=np.int64)
-        out_t[:, n:] = -1
-        if not k:
-            return out_t.T
-        if self.space <= FLOAT_EXACT:  # float division is exact here, and much faster
-            q, qq, rest = codes.astype(np.float64), np.empty(n), np.empty(n)
-            for i in range(k - 1, -1, -1):
-                r = self.radix_f[i]
-                np.floor(np.divide(q, r, out=qq), out=qq)
-                out_t[i, :n] = np.subtract(q, np.multiply(qq, r, out=rest), out=rest)
-                q, qq = qq, q
-        else:
-            q = codes
-            for i in range(k - 1, -1, -1):
-                q, out_t[i, :n] = np.divmod(q, self.radix[i])
-        out_t[:, :n] += self.lo[:, None]
-        return out_t.T
+        """The valuations of the codes ``codes`` (:func:`decode_codes`)."""
+        return decode_codes(codes, self.lo, self.radix, extra)
 
     def decode_one(self, codes: np.ndarray, name: str) -> np.ndarray:
         """The column of variable ``name`` of the states ``codes``."""

@@ -6,7 +6,7 @@ State ``terminal`` is the paper's s⊥: it has no choices and the empty label (l
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from fractions import Fraction
 
@@ -41,6 +41,27 @@ class ChoiceRows:
         return np.repeat(np.arange(self.n_states, dtype=np.int64), np.diff(self.row_starts))
 
 
+class LazyValuations:
+    """The ``valuations`` field: an array, or a function giving it, called on first access
+    (a PRISM-size model's valuations cost a pass over every state and variable, and most
+    uses of the MDP never read them)."""
+
+    def __set_name__(self, owner: type, name: str) -> None:
+        self.slot = "_" + name
+
+    def __get__(self, obj: object, owner: type | None = None) -> np.ndarray | None:
+        if obj is None:
+            return None  # the field's default
+        got = obj.__dict__[self.slot]
+        if callable(got):
+            got = obj.__dict__[self.slot] = got()
+        return got
+
+    def __set__(self, obj: object, value: np.ndarray | Callable[[], np.ndarray] | None
+                ) -> None:
+        obj.__dict__[self.slot] = value
+
+
 @dataclass
 class ExplicitMDP(ChoiceRows):
     transitions: sp.csr_matrix  # (n_choices, n_states) probabilities; row r is one choice
@@ -53,7 +74,8 @@ class ExplicitMDP(ChoiceRows):
     alphabet: tuple[Letter, ...]  # the letters reachable states produce, canonical order
     atoms: tuple[str, ...]  # the props, sorted
     variables: tuple[str, ...] = ()  # names of the state variables (valuation columns)
-    valuations: np.ndarray | None = None  # int64 (n_states, n_vars); s⊥'s row is all -1
+    # int64 (n_states, n_vars); s⊥'s row is all -1 (given as an array or a function of none)
+    valuations: LazyValuations = LazyValuations()
     origin: Span | None = None  # the mdp block, for late diagnostics
     exact_probabilities: dict[int, str] = field(default_factory=dict)  # optional exact texts
     # Added by the MDP compiler (all optional): the type of each variable ("int" | "bool"),

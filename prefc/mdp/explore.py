@@ -18,13 +18,14 @@ a row by state code — and s⊥ comes last. Blocks of states are expanded by
 from __future__ import annotations
 
 import math
+from functools import partial
 
 import numpy as np
 import scipy.sparse as sp
 
 from prefc.base import progress
 from prefc.base.diagnostics import Diagnostic, PrefcError, Reporter
-from prefc.mdp.codes import CodeIndex, offsets
+from prefc.mdp.codes import CodeIndex, decode_codes, offsets
 from prefc.mdp.expand import Expander
 from prefc.mdp.explicit import ExplicitMDP, exact_texts, letters_from_truth
 from prefc.mdp.graph_explore import (
@@ -37,7 +38,6 @@ from prefc.mdp.graph_explore import (
     state_space,
 )
 from prefc.spec.model import SymbolicModel
-from prefc.spec.values import Env
 
 DENSE_INDEX_LIMIT = 1 << 26  # valuation spaces up to this size use a dense code -> id table
 ENTRIES_PER_CHUNK = 4_000_000
@@ -154,10 +154,8 @@ def _assemble(model: SymbolicModel, ex: Expander, res: Explored) -> ExplicitMDP:
         mat.sort_indices()
     counts = np.bincount(res.row_state, minlength=n)
     row_starts = offsets(counts)
-    valuations = ex.decode(res.codes, extra=1)
-    vals = valuations[:n_known]
     atoms = tuple(model.props)
-    env = Env(n_known, {v.name: vals[:, i] for i, v in enumerate(model.variables)})
+    env = ex.env(res.codes)  # the columns the props read, decoded as they are read
     truth = np.zeros((n, len(atoms)), dtype=bool)
     for i, a in enumerate(atoms):
         c = model.props[a]
@@ -167,7 +165,7 @@ def _assemble(model: SymbolicModel, ex: Expander, res: Explored) -> ExplicitMDP:
     return ExplicitMDP(
         transitions=mat,
         row_starts=row_starts,
-        choice_actions=res.row_action.astype(np.int32),
+        choice_actions=res.row_action.astype(np.int32, copy=False),
         action_names=tuple(model.actions),
         initial=0,
         terminal=terminal,
@@ -175,7 +173,7 @@ def _assemble(model: SymbolicModel, ex: Expander, res: Explored) -> ExplicitMDP:
         alphabet=alphabet,
         atoms=atoms,
         variables=tuple(v.name for v in model.variables),
-        valuations=valuations,
+        valuations=partial(decode_codes, res.codes, ex.lo, ex.radix, 1),  # when read
         origin=model.block.span,
         exact_probabilities=exact_texts(num, den),
         variable_types=tuple(v.type for v in model.variables),
