@@ -336,6 +336,23 @@ def test_the_dense_code_index_maps_every_code_it_was_given() -> None:
     assert index.lookup(codes[:1]).tolist() == [0]
 
 
+def test_a_code_index_turns_dense_once_the_lookups_pay_for_it() -> None:
+    """A space between the dense limit and DENSE_LATER times it is hashed until the codes
+    looked up number a DENSE_AFTER-th of it, then dense: the same ids before and after."""
+    space = 4096
+    index = graph_module.CodeIndex(space, space // codes_module.DENSE_LATER)
+    assert index.later and index.dense is None
+    codes = np.random.default_rng(9).permutation(space)[:600]
+    index.add(codes[:300], np.arange(300))
+    probe = codes[::3]
+    want = [i if i < 300 else -1 for i in range(0, 600, 3)]
+    assert index.lookup(probe).tolist() == want and index.dense is None  # 200 codes
+    assert index.lookup(probe).tolist() == want and index.dense is not None  # 400 >= 256
+    index.add(codes[300:], np.arange(300, 600))
+    assert index.lookup(probe).tolist() == list(range(0, 600, 3))
+    assert not graph_module.CodeIndex(space, space // 8).later  # too large: hashed for good
+
+
 def test_the_chunked_range_helpers_equal_their_plain_forms(monkeypatch) -> None:
     """take_ranges and remap, with chunks of 7 entries, against indexing with ranges()."""
     monkeypatch.setattr(codes_module, "CHUNK", 7)

@@ -9,17 +9,36 @@ import numpy as np
 FLOAT_EXACT = 1 << 52  # codes below this divide exactly as binary64
 
 
+# a valuation space up to this many times the dense limit gets its dense table once the
+# codes looked up number a DENSE_AFTER-th of it (a wide model: a table costs about what
+# hashing that many codes does; a deep or sparse one never pays for the table's pages)
+DENSE_LATER = 4
+DENSE_AFTER = 16
+
+
 class CodeIndex:
     """State code -> id: a dense table for small valuation spaces, else a hash table with
     linear probing, probed for a whole array of codes at once (at most a quarter full:
     few rounds of probing, each a few numpy calls on the codes still unplaced)."""
 
     def __init__(self, space: int, dense_limit: int):
-        # the dense table holds id + 1 (0: absent), so that it starts as zeroed memory the
-        # system maps page by page as codes land there, not as a table filled up front
-        self.dense = np.zeros(space, dtype=np.int32) if space <= dense_limit else None
+        self.space, self.looked = space, 0
+        self.later = dense_limit < space <= DENSE_LATER * dense_limit
+        self.dense = self._dense() if space <= dense_limit else None
         self.n = 0
         self._alloc(1 << 12)
+
+    def _dense(self) -> np.ndarray:
+        # the dense table holds id + 1 (0: absent), so that it starts as zeroed memory the
+        # system maps page by page as codes land there, not as a table filled up front
+        return np.zeros(self.space, dtype=np.int32)
+
+    def _to_dense(self) -> None:
+        self.later = False
+        self.dense = self._dense()
+        used = self.keys >= 0
+        self.dense[self.keys[used]] = self.vals[used] + 1
+        self._alloc(1 << 12)  # the hash table is not used again
 
     def _alloc(self, cap: int) -> None:
         self.bits = cap.bit_length() - 1
@@ -31,6 +50,10 @@ class CodeIndex:
         return (h >> np.uint64(64 - self.bits)).astype(np.int64)
 
     def lookup(self, codes: np.ndarray) -> np.ndarray:
+        if self.later:
+            self.looked += len(codes)
+            if self.looked * DENSE_AFTER >= self.space:
+                self._to_dense()
         if self.dense is not None:
             out = self.dense[codes].astype(np.int64)
             out -= 1

@@ -39,7 +39,7 @@ from prefc.mdp.graph_explore import (
 )
 from prefc.spec.model import SymbolicModel
 
-DENSE_INDEX_LIMIT = 1 << 26  # valuation spaces up to this size use a dense code -> id table
+DENSE_INDEX_LIMIT = 1 << 24  # valuation spaces up to this size use a dense code -> id table
 ENTRIES_PER_CHUNK = 4_000_000
 FULL_SPACE_LIMIT = 1 << 20  # valuation spaces up to this size are expanded whole, at once
 
