@@ -27,16 +27,8 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import breadth_first_order
 
 from prefc.base import progress
-from prefc.mdp.codes import (
-    CodeIndex,
-    distinct,
-    level_order,
-    offsets,
-    owners,
-    ranges,
-    remap,
-    take_ranges,
-)
+from prefc.mdp import codes as state_codes
+from prefc.mdp.codes import CodeIndex, distinct, level_order, owners, ranges
 from prefc.mdp.expand import EXACT_VALUES_LIMIT, Expander
 from prefc.spec.model import SymbolicModel
 from prefc.spec.values import EvalError
@@ -101,7 +93,6 @@ def initial_code(model: SymbolicModel) -> int:
 def state_space(model: SymbolicModel) -> int:
     v = model.variables
     return int(v[0].mult * v[0].radix) if v else 1
-
 
 
 def graph_explorable(model: SymbolicModel) -> bool:
@@ -531,7 +522,7 @@ class GraphExplorer:
     # -- canonical numbering
     def _finish(self) -> Explored:
         row_action, row_nnz, succ_all, prob_all = (np.concatenate(p) for p in self.store)
-        row_ptr = offsets(row_nnz)
+        row_ptr = state_codes.offsets(row_nnz)
         if not self.speculated:  # the ids are the BFS numbering already
             order = np.arange(self.n_ids, dtype=np.int64)
         else:
@@ -591,8 +582,8 @@ class GraphExplorer:
         else:
             rows = ranges(r0, nr)
             row_action_, nnz = row_action[rows], row_nnz[rows]
-            succ, prob = take_ranges([succ_all, prob_all], row_ptr[rows], nnz)
-            remap(succ, canon)
+            succ, prob = state_codes.take_ranges([succ_all, prob_all], row_ptr[rows], nnz)
+            state_codes.remap(succ, canon)
         dead = distinct(np.concatenate(self.dead)) if self.dead else np.empty(0, np.int64)
         dead = np.sort(canon[dead[self.reached[dead]]])
         codes = self.code[order]
