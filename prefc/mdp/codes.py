@@ -2,17 +2,43 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+
+FLOAT_EXACT = 1 << 52  # codes below this divide exactly as binary64
+
+
+# a valuation space up to this many times the dense limit gets its dense table once the
+# codes looked up number a DENSE_AFTER-th of it (a wide model: a table costs about what
+# hashing that many codes does; a deep or sparse one never pays for the table's pages)
+DENSE_LATER = 4
+DENSE_AFTER = 16
 
 
 class CodeIndex:
     """State code -> id: a dense table for small valuation spaces, else a hash table with
-    linear probing, probed for a whole array of codes at once (at most half full)."""
+    linear probing, probed for a whole array of codes at once (at most a quarter full:
+    few rounds of probing, each a few numpy calls on the codes still unplaced)."""
 
     def __init__(self, space: int, dense_limit: int):
-        self.dense = np.full(space, -1, dtype=np.int32) if space <= dense_limit else None
+        self.space, self.looked = space, 0
+        self.later = dense_limit < space <= DENSE_LATER * dense_limit
+        self.dense = self._dense() if space <= dense_limit else None
         self.n = 0
         self._alloc(1 << 12)
+
+    def _dense(self) -> np.ndarray:
+        # the dense table holds id + 1 (0: absent), so that it starts as zeroed memory the
+        # system maps page by page as codes land there, not as a table filled up front
+        return np.zeros(self.space, dtype=np.int32)
+
+    def _to_dense(self) -> None:
+        self.later = False
+        self.dense = self._dense()
+        used = self.keys >= 0
+        self.dense[self.keys[used]] = self.vals[used] + 1
+        self._alloc(1 << 12)  # the hash table is not used again
 
     def _alloc(self, cap: int) -> None:
         self.bits = cap.bit_length() - 1
@@ -24,8 +50,14 @@ class CodeIndex:
         return (h >> np.uint64(64 - self.bits)).astype(np.int64)
 
     def lookup(self, codes: np.ndarray) -> np.ndarray:
+        if self.later:
+            self.looked += len(codes)
+            if self.looked * DENSE_AFTER >= self.space:
+                self._to_dense()
         if self.dense is not None:
-            return self.dense[codes].astype(np.int64)
+            out = self.dense[codes].astype(np.int64)
+            out -= 1
+            return out
         out = np.full(codes.shape, -1, dtype=np.int64)
         pending = np.arange(len(codes))
         slot = self._slot(codes)
@@ -41,11 +73,11 @@ class CodeIndex:
     def add(self, codes: np.ndarray, ids: np.ndarray) -> None:
         """Add new codes (distinct, not in the index yet)."""
         if self.dense is not None:
-            self.dense[codes] = ids
+            self.dense[codes] = ids + 1
             return
-        if 2 * (self.n + len(codes)) > len(self.keys):
+        if 4 * (self.n + len(codes)) > len(self.keys):
             cap = len(self.keys)
-            while 2 * (self.n + len(codes)) > cap:
+            while 4 * (self.n + len(codes)) > cap:
                 cap *= 2
             old_keys, old_vals = self.keys, self.vals
             used = old_keys >= 0
@@ -66,6 +98,9 @@ class CodeIndex:
             codes, ids, slot = codes[~won], ids[~won], (slot[~won] + 1) & mask
 
 
+CHUNK = 1 << 20  # entries per step of the chunked helpers: temporaries stay small
+
+
 def ranges(starts: np.ndarray, lengths: np.ndarray) -> np.ndarray:
     """The concatenation of ``arange(s, s + n)`` for each (s, n)."""
     keep = lengths > 0
@@ -75,7 +110,41 @@ def ranges(starts: np.ndarray, lengths: np.ndarray) -> np.ndarray:
     out = np.ones(int(n.sum()), dtype=np.int64)
     out[0] = s[0]
     out[(np.cumsum(n) - n)[1:]] = s[1:] - s[:-1] - n[:-1] + 1
-    return np.cumsum(out)
+    return np.cumsum(out, out=out)
+
+
+def take_ranges(arrays: list[np.ndarray], starts: np.ndarray, lengths: np.ndarray
+                ) -> list[np.ndarray]:
+    """``[a[ranges(starts, lengths)] for a in arrays]``, some ranges at a time into the
+    outputs (the index array of all the entries is never built)."""
+    ends = offsets(lengths)
+    outs = [np.empty(int(ends[-1]), dtype=a.dtype) for a in arrays]
+    if not ends[-1]:
+        return outs
+    cuts = np.unique(np.searchsorted(ends, np.arange(0, ends[-1], CHUNK), side="right") - 1)
+    for a, b in zip(cuts.tolist(), [*cuts[1:].tolist(), len(lengths)], strict=True):
+        idx = ranges(starts[a:b], lengths[a:b])
+        for src, out in zip(arrays, outs, strict=True):
+            np.take(src, idx, out=out[ends[a] : ends[b]])
+    return outs
+
+
+def remap(values: np.ndarray, table: np.ndarray) -> np.ndarray:
+    """``values`` replaced, in place, by ``table[values]`` (-1 stays -1), a chunk at a time."""
+    ext = np.append(table, -1)
+    for lo in range(0, len(values), CHUNK):
+        part = values[lo : lo + CHUNK]
+        np.take(ext, part, out=part, mode="wrap")
+    return values
+
+
+def offsets(lengths: np.ndarray) -> np.ndarray:
+    """``[0, l0, l0 + l1, ...]`` (int64): the start of each range and the end of the last,
+    written into one array (no concatenated copies of a long cumsum)."""
+    out = np.empty(len(lengths) + 1, dtype=np.int64)
+    out[0] = 0
+    np.cumsum(lengths, out=out[1:])
+    return out
 
 
 def owners(lengths: np.ndarray) -> np.ndarray:
@@ -84,7 +153,8 @@ def owners(lengths: np.ndarray) -> np.ndarray:
     if not total:
         return np.empty(0, dtype=np.int64)
     ends = np.cumsum(lengths)[:-1]
-    return np.cumsum(np.bincount(ends[ends < total], minlength=total))
+    out = np.bincount(ends[ends < total], minlength=total)
+    return np.cumsum(out, out=out)
 
 
 def distinct(a: np.ndarray) -> np.ndarray:
@@ -117,3 +187,31 @@ def level_order(starts: np.ndarray, ends: np.ndarray, succ: np.ndarray, max_leve
         seen[frontier] = True
         levels.append(frontier)
     return np.concatenate(levels)
+
+
+def decode_codes(codes: np.ndarray, lo: np.ndarray, radix: np.ndarray, extra: int = 0
+                 ) -> np.ndarray:
+    """The valuations (one row per state) of mixed-radix codes (variable 0 the most
+    significant digit, value = digit + ``lo``), and ``extra`` more rows of -1 (s⊥);
+    column-major (Fortran order): each variable's column is contiguous, and no transposing
+    copy is made."""
+    n, k = len(codes), len(radix)
+    # filled one variable at a time, as rows of the transpose (columns of a row-major
+    # array are strided: writing them costs several times more)
+    out_t = np.empty((k, n + extra), dtype=np.int64)
+    out_t[:, n:] = -1
+    if not k:
+        return out_t.T
+    if math.prod(radix.tolist()) <= FLOAT_EXACT:  # float division is exact, and faster
+        q, qq, rest = codes.astype(np.float64), np.empty(n), np.empty(n)
+        for i in range(k - 1, -1, -1):
+            r = float(radix[i])
+            np.floor(np.divide(q, r, out=qq), out=qq)
+            out_t[i, :n] = np.subtract(q, np.multiply(qq, r, out=rest), out=rest)
+            q, qq = qq, q
+    else:
+        q = codes
+        for i in range(k - 1, -1, -1):
+            q, out_t[i, :n] = np.divmod(q, radix[i])
+    out_t[:, :n] += lo[:, None]
+    return out_t.T

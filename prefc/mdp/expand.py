@@ -27,7 +27,8 @@ import numpy as np
 
 from prefc.base.diagnostics import Label, Reporter
 from prefc.base.source import Span
-from prefc.mdp.combine import Slots, enabled_pairs, gather_slots
+from prefc.mdp.codes import FLOAT_EXACT, decode_codes
+from prefc.mdp.combine import Slots, enabled_pairs, gather_slots, merged_rows
 from prefc.mdp.stacked import stacked_choices
 from prefc.mdp.tables import (
     CommandList,
@@ -52,7 +53,6 @@ from prefc.spec.model import (
 )
 from prefc.spec.values import CExpr, Env, EvalError, failed_states, format_value
 
-FLOAT_EXACT = 1 << 52  # codes below this divide exactly as binary64
 EXACT_VALUES_LIMIT = 256  # more distinct values of a probability in one block: not exact
 Record = tuple[Command, Branch | None, np.ndarray, np.ndarray | None]
 
@@ -107,6 +107,7 @@ class Expander:
         # commands (ids) whose constant probabilities the recording caller has seen used
         # on a reachable state: their further uses need no records
         self.settled: set[int] = set()
+        self.settled_stacks: set[tuple[int, int]] = set()  # (module, action): all settled
         self.names = [v.name for v in model.variables]
         self.position = {n: i for i, n in enumerate(self.names)}
         self.lo = np.array([v.lo for v in model.variables], dtype=np.int64)
@@ -140,29 +141,8 @@ class Expander:
 
     # -- codes <-> valuations
     def decode(self, codes: np.ndarray, extra: int = 0) -> np.ndarray:
-        """The valuations (one row per state) of the codes ``codes``, and ``extra`` more
-        rows of -1 (s⊥); column-major (Fortran order): each variable's column is contiguous,
-        and no transposing copy is made."""
-        n, k = len(codes), len(self.mult)
-        # filled one variable at a time, as rows of the transpose (columns of a row-major
-        # array are strided: writing them costs several times more)
-        out_t = np.empty((k, n + extra), dtype=np.int64)
-        out_t[:, n:] = -1
-        if not k:
-            return out_t.T
-        if self.space <= FLOAT_EXACT:  # float division is exact here, and much faster
-            q, qq, rest = codes.astype(np.float64), np.empty(n), np.empty(n)
-            for i in range(k - 1, -1, -1):
-                r = self.radix_f[i]
-                np.floor(np.divide(q, r, out=qq), out=qq)
-                out_t[i, :n] = np.subtract(q, np.multiply(qq, r, out=rest), out=rest)
-                q, qq = qq, q
-        else:
-            q = codes
-            for i in range(k - 1, -1, -1):
-                q, out_t[i, :n] = np.divmod(q, self.radix[i])
-        out_t[:, :n] += self.lo[:, None]
-        return out_t.T
+        """The valuations of the codes ``codes`` (:func:`decode_codes`)."""
+        return decode_codes(codes, self.lo, self.radix, extra)
 
     def decode_one(self, codes: np.ndarray, name: str) -> np.ndarray:
         """The column of variable ``name`` of the states ``codes``."""
@@ -573,33 +553,8 @@ class Expander:
             succ_parts.append(np.full(len(tidx), -1, dtype=np.int64))
             prob_parts.append(np.ones(len(tidx)))
             group_action.append(m.actions.index(END_ACTION))
-        if not st_parts:
-            st = grp = succ = np.empty(0, dtype=np.int64)
-            prob = np.empty(0)
-        else:
-            st, grp = np.concatenate(st_parts), np.concatenate(grp_parts)
-            succ, prob = np.concatenate(succ_parts), np.concatenate(prob_parts)
-        order = np.lexsort((succ, grp, st))
-        st, grp, succ, prob = st[order], grp[order], succ[order], prob[order]
-        # merge equal (state, group, successor)
-        if len(st):
-            new = np.ones(len(st), dtype=bool)
-            new[1:] = (st[1:] != st[:-1]) | (grp[1:] != grp[:-1]) | (succ[1:] != succ[:-1])
-            starts = np.flatnonzero(new)
-            prob = np.add.reduceat(prob, starts)
-            st, grp, succ = st[starts], grp[starts], succ[starts]
-            row_new = np.ones(len(st), dtype=bool)
-            row_new[1:] = (st[1:] != st[:-1]) | (grp[1:] != grp[:-1])
-            row_starts = np.flatnonzero(row_new)
-        else:
-            row_starts = np.empty(0, dtype=np.int64)
-        row_state = st[row_starts]
-        row_action = (
-            np.asarray(group_action, dtype=np.int32)[grp[row_starts]]
-            if len(row_starts)
-            else np.empty(0, dtype=np.int32)
-        )
-        indptr = np.append(row_starts, len(st)).astype(np.int64)
+        row_state, row_action, indptr, succ, prob = merged_rows(parts, group_action,
+                                                                self.space)
         # deadlocks: active states without any choice
         has = np.zeros(n, dtype=bool)
         has[row_state] = True
