@@ -19,6 +19,7 @@ from prefc.logic.cube_partition import distinct
 from prefc.logic.dfa import dense
 from prefc.logic.diagrams import (
     Diagrams,
+    count_edges,
     edge_order,
     level_slices,
     next_size,
@@ -181,11 +182,13 @@ def _member(codes: np.ndarray, known: np.ndarray) -> np.ndarray:
     return known[at] == codes
 
 
-def minimal(d: Diagrams, output: np.ndarray, initial: int) -> tuple[Diagrams, np.ndarray]:
+def minimal(d: Diagrams, output: np.ndarray, initial: int
+            ) -> tuple[Diagrams, np.ndarray, int | None]:
     """The minimal Moore machine on ``output`` of the states of ``d``, reachable from
     ``initial``, numbered in canonical BFS order (a state's targets in the order of their
-    least letters, as ``prefc.logic.symbolic.canonical_quotient``), and one original
-    state per new state."""
+    least letters, as ``prefc.logic.symbolic.canonical_quotient``), one original state
+    per new state, and its guarded edges if counted for the limits (held to them before
+    the numbering, which reads every state's edges until all states are numbered)."""
     n_atoms, n = len(d.atoms), d.n_states
     states = np.arange(n, dtype=np.int64)
     level, lo, hi, roots = rebuilt(d.level, d.lo, d.hi, d.roots, states, n_atoms)
@@ -203,7 +206,10 @@ def minimal(d: Diagrams, output: np.ndarray, initial: int) -> tuple[Diagrams, np
     rep = np.full(count, -1, dtype=np.int64)
     rep[block[::-1]] = states[::-1]  # the first member of each block
     quotient = Diagrams(d.atoms, q_level, q_lo, q_hi, moves[rep])
-    order, kept = _canonical_order(quotient, int(block[initial]))
+    start = int(block[initial])
+    kept, reached = _reached(quotient, start)
+    n_edges = held_to_limits(Diagrams(d.atoms, q_level, q_lo, q_hi, quotient.roots[reached]))
+    order = _canonical_order(quotient, start, len(reached))
     new_id = np.full(count, -1, dtype=np.int64)
     new_id[order] = np.arange(len(order))
     index = np.cumsum(kept) - 1
@@ -215,13 +221,20 @@ def minimal(d: Diagrams, output: np.ndarray, initial: int) -> tuple[Diagrams, np
 
     out = Diagrams(d.atoms, q_level[kept], renamed(q_lo[kept]), renamed(q_hi[kept]),
                    renamed(quotient.roots[order]))
-    return out, rep[order]
+    return out, rep[order], n_edges
 
 
-def _canonical_order(d: Diagrams, start: int) -> tuple[np.ndarray, np.ndarray]:
-    """The states reachable from ``start`` in canonical BFS order, and which nodes lie
-    below them."""
-    seen_node, n_reached = _reached(d, start)
+def held_to_limits(d: Diagrams) -> int | None:
+    """Check the states and guarded edges of ``d`` against the limits in force; the edge
+    count, if the limits have one (counting stops above it)."""
+    limits = current_limits()
+    n_edges = None if limits.max_edges is None else count_edges(d, limits.max_edges)
+    limits.check(d.n_states, n_edges or 0)
+    return n_edges
+
+
+def _canonical_order(d: Diagrams, start: int, n_reached: int) -> np.ndarray:
+    """The ``n_reached`` states reachable from ``start``, in canonical BFS order."""
     new_id = np.full(d.n_states, -1, dtype=np.int64)
     new_id[start] = 0
     order = [np.array([start], dtype=np.int64)]
@@ -238,12 +251,12 @@ def _canonical_order(d: Diagrams, start: int) -> tuple[np.ndarray, np.ndarray]:
         order.append(fresh)
         queue = np.concatenate([queue, fresh])
         head += len(batch)
-    return np.concatenate(order), seen_node
+    return np.concatenate(order)
 
 
-def _reached(d: Diagrams, start: int) -> tuple[np.ndarray, int]:
-    """The nodes below the states reachable from ``start``, and how many states those are:
-    a BFS over states in which each node is visited once."""
+def _reached(d: Diagrams, start: int) -> tuple[np.ndarray, np.ndarray]:
+    """Which nodes lie below the states reachable from ``start``, and those states: a BFS
+    over states in which each node is visited once."""
     seen_node = np.zeros(d.n_nodes, dtype=bool)
     seen_state = np.zeros(d.n_states, dtype=bool)
     seen_state[start] = True
@@ -263,5 +276,5 @@ def _reached(d: Diagrams, start: int) -> tuple[np.ndarray, int]:
         reached = distinct(np.concatenate(leaves))
         frontier = reached[~seen_state[reached]]
         seen_state[frontier] = True
-    return seen_node, int(seen_state.sum())
+    return seen_node, np.flatnonzero(seen_state)
 

@@ -534,6 +534,7 @@ def _diagram_combine(a: SymbolicDFA, b: SymbolicDFA, op: Callable[[np.ndarray], 
                                 diagrams.ordered(atoms, a.space))
     if p is None:
         return None
+    diagram_product.held_to_limits(p.diagrams)  # the product, before it is minimised
     acc_cols = np.stack([a.accepting[p.comps[:, 0]], b.accepting[p.comps[:, 1]]], axis=1)
     return _minimal_on_diagrams(p.diagrams, np.asarray(op(acc_cols), dtype=bool), 0, atoms,
                                 a.space)
@@ -546,10 +547,7 @@ def _minimal_on_diagrams(d: diagrams.Diagrams, accepting: np.ndarray, initial: i
     n = d.n_states
     fresh = diagrams.Diagrams(d.atoms, d.level, d.lo, d.hi, np.r_[d.roots, d.roots[initial]])
     acc = np.concatenate([accepting, [False]])
-    q, reps = diagram_product.minimal(fresh, acc, n)
-    limits = current_limits()
-    n_edges = None if limits.max_edges is None else diagrams.count_edges(q, limits.max_edges)
-    limits.check(q.n_states, n_edges or 0)  # exact unless over the limit
+    q, reps, n_edges = diagram_product.minimal(fresh, acc, n)
     return SymbolicDFA(atoms, diagrams.DiagramEdges(q, space, n_edges), acc[reps], 0, space)
 
 
