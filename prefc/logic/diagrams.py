@@ -210,31 +210,41 @@ def from_guards(edges: Sequence[Sequence[tuple[int, Guard]]], atoms: Sequence[st
     at = {a: i for i, a in enumerate(levels)}
     false = space.false
     made: dict[tuple[int, int, int], int] = {}
-    memo: dict[tuple[tuple[int, int], ...], int] = {}
+    memo: dict[tuple[tuple[int, ...], tuple[int, ...]], int] = {}
+    true = space.true
     level: list[int] = []
     lo: list[int] = []
     hi: list[int] = []
 
-    def walk(items: list[tuple[int, Guard]]) -> int:
-        first = items[0][0]
-        if all(t == first for t, _ in items):
-            return ~first
-        key = tuple((t, int(g)) for t, g in items)
-        got = memo.get(key)
+    split: dict[int, tuple[int, int, Guard, Guard]] = {}  # per guard: level, var, cofactors
+
+    def cofactors(k: int, g: Guard) -> tuple[int, int, Guard, Guard]:
+        got = split.get(k)
+        if got is None:
+            var, g0, g1 = space.branches(g)
+            got = split[k] = (g.level, at[var], g0, g1)
+        return got
+
+    def walk(targets: tuple[int, ...], guards: tuple[Guard, ...]) -> int:
+        if targets.count(targets[0]) == len(targets):
+            return ~targets[0]
+        keys = tuple(map(int, guards))
+        memo_key = (targets, keys)
+        got = memo.get(memo_key)
         if got is not None:
             return got
-        top = min(g.level for _, g in items)
-        low, high, var = [], [], ""
-        for t, g in items:
-            if g.level == top:
-                var, g0, g1 = space.branches(g)
-            else:
-                g0 = g1 = g
+        parts = [cofactors(k, g) if g != true else None for k, g in zip(keys, guards,
+                                                                        strict=True)]
+        top = min(p[0] for p in parts if p is not None)
+        var = next(p[1] for p in parts if p is not None and p[0] == top)
+        lows, highs = [], []
+        for t, g, p in zip(targets, guards, parts, strict=True):
+            g0, g1 = (p[2], p[3]) if p is not None and p[0] == top else (g, g)
             if g0 != false:
-                low.append((t, g0))
+                lows.append((t, g0))
             if g1 != false:
-                high.append((t, g1))
-        below = (at[var], walk(low), walk(high))
+                highs.append((t, g1))
+        below = (var, walk(*_columns(lows)), walk(*_columns(highs)))
         if below[1] == below[2]:
             ref = below[1]
         else:
@@ -244,10 +254,10 @@ def from_guards(edges: Sequence[Sequence[tuple[int, Guard]]], atoms: Sequence[st
                 level.append(below[0])
                 lo.append(below[1])
                 hi.append(below[2])
-        memo[key] = ref
+        memo[memo_key] = ref
         return ref
 
-    roots = np.array([walk(list(row)) for row in edges], dtype=np.int64)
+    roots = np.array([walk(*_columns(row)) for row in edges], dtype=np.int64)
     lvl = np.array(level, dtype=np.int64)
     order = np.argsort(-lvl, kind="stable")  # deepest level first
     index = np.empty(len(order), dtype=np.int64)
@@ -257,6 +267,11 @@ def from_guards(edges: Sequence[Sequence[tuple[int, Guard]]], atoms: Sequence[st
     out = rebuilt(lvl[order], *moved, relabelled(roots, index, leaves),
                   np.arange(len(edges)), len(levels))
     return Diagrams(levels, *out)
+
+
+def _columns(items: Sequence[tuple[int, Guard]]) -> tuple[tuple[int, ...], tuple[Guard, ...]]:
+    targets, guards = zip(*items, strict=True)
+    return targets, guards
 
 
 # --------------------------------------------------------------------------------------------
