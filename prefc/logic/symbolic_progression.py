@@ -417,8 +417,9 @@ def ltlf_to_symbolic(f: Formula, atoms: Sequence[str] | None = None,
                      space: GuardSpace = SPACE) -> sym.SymbolicDFA:
     """The minimal, complete, canonically numbered symbolic DFA of ``f`` on non-empty words,
     over the powerset of ``atoms`` (default: the formula's own atoms)."""
-    for a in _appearance(f):  # the variable order of new atoms (prefc.logic.diagrams)
-        space.var(a)
+    if not all(a in space.bdd.vars for a in f.atoms):
+        for a in _appearance(f):  # the variable order of new atoms (prefc.logic.diagrams)
+            space.var(a)
     with deep_enough(f), paused_gc():
         d = _build(f, _Scratch(f, space), canonical=True)
     names = tuple(sorted(set(atoms if atoms is not None else ()) | set(f.atoms)))
