@@ -508,7 +508,7 @@ def _on_diagrams(d: SymbolicDFA) -> bool:
     return isinstance(d.edges, diagrams.DiagramEdges)
 
 
-def _diagrams_of(d: SymbolicDFA) -> diagrams.Diagrams | None:
+def _diagrams_of(d: SymbolicDFA) -> diagrams.Diagrams:
     if isinstance(d.edges, diagrams.DiagramEdges):
         return d.edges.diagrams
     if isinstance(d.edges, cubes.LazyEdges):
@@ -526,8 +526,6 @@ def _diagram_combine(a: SymbolicDFA, b: SymbolicDFA, op: Callable[[np.ndarray], 
             or a.n_states * b.n_states > diagram_product.MAX_PAIRS):
         return None
     da, db = _diagrams_of(a), _diagrams_of(b)
-    if da is None or db is None:
-        return None
     stop_a, stop_b = ((sinks(a, deciding), sinks(b, deciding)) if deciding is not None
                       else (frozenset(), frozenset()))
     p = diagram_product.product(da, db, a.initial, b.initial, stop_a, stop_b,
