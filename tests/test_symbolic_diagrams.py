@@ -54,6 +54,7 @@ def test_boolean_operations_on_diagrams_are_the_bdd_ones(c1, c2) -> None:
         assert isinstance(got.edges, diagrams.DiagramEdges)
         assert got.n_edges == want.n_edges  # counted on the diagram, before any guard exists
         assert got.same_as(want), (str(f), str(g), op.__name__)
+        assert got.alphabet == want.alphabet  # read off the diagram, before the guards
         assert [_keys(row) for row in got.edges] == [_keys(row) for row in want.edges]
         assert again.same_as(op(want, sf))
         assert negated.same_as(sym.complement(want))

@@ -355,6 +355,24 @@ def count_edges(d: Diagrams, stop_above: int | None = None) -> int:
     return total
 
 
+def least_letters(d: Diagrams) -> list[frozenset[str]]:
+    """The least letter of every guarded edge (each distinct once), as sets of atoms."""
+    n = len(d.atoms)
+    names = sorted(d.atoms)
+    keys: list[np.ndarray] = []
+    start, size = 0, 1
+    while start < d.n_states:
+        key = leaf_paths(d, d.roots[start:start + size], keyed=True)[2]
+        keys.append(distinct(key))
+        start += size
+        size = next_size(size, len(key))
+    out = []
+    for key in distinct(np.concatenate(keys)).tolist() if keys else []:
+        mask = ~key & ((1 << n) - 1)
+        out.append(frozenset(a for i, a in enumerate(names) if mask >> (n - 1 - i) & 1))
+    return out
+
+
 def edge_order(d: Diagrams, states: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Each state's targets in the order of their least letters: (position in
     ``states``, target), by position."""

@@ -101,7 +101,10 @@ class SymbolicDFA:
     def alphabet(self) -> tuple[Letter, ...]:
         """Representative letters: the least letter of every guard, in canonical order. Each
         edge is taken by one of them, so reachability and shortest words are as over Σ."""
-        letters = {frozenset(self.space.min_letter(g)) for e in self.edges for _, g in e}
+        if _on_diagrams(self):
+            letters = set(diagrams.least_letters(self.edges.diagrams))
+        else:
+            letters = {frozenset(self.space.min_letter(g)) for e in self.edges for _, g in e}
         return tuple(sorted(letters, key=letter_sort_key))
 
     @cached_property
