@@ -394,9 +394,10 @@ def test_exact_texts_by_counting_equal_those_by_sorting(num) -> None:
 
 
 # the first `[a]` command reads x and y (4503 valuations: more than a first table covers),
-# its guard only y: it starts with its guard tabulated and is tabulated whole later
+# its guard only y, its update of x both (no split table either): it starts with its
+# guard tabulated and is tabulated whole later
 UPGRADE = """mdp { module m { x : [0..1500] init 0; y : [0..2] init 0;
-  [a] y = 0 -> (x'=min(x+1,1500)) & (y'=1);
+  [a] y = 0 -> (x'=min(x+1+y,1500)) & (y'=1);
   [a] y = 1 -> (y'=0);
   [b] true -> end; } }"""
 

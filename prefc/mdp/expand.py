@@ -35,7 +35,9 @@ from prefc.mdp.tables import (
     CommandTable,
     GuardTable,
     StackTable,
+    UpdatePart,
     build_guard,
+    build_split,
     build_stack,
     build_table,
     read_variables,
@@ -303,8 +305,8 @@ class Expander:
     # -- tabulated commands (prefc.mdp.tables)
     def _table(self, cmd: Command) -> CommandTable | None:
         """``cmd``'s table, built once the command has been evaluated in a few blocks."""
-        return self._tabulated(self.tables, id(cmd),
-                               lambda limit: build_table(self.m, cmd, None, limit, self.reads))
+        return self._tabulated(self.tables, id(cmd), lambda limit: build_table(
+            self.m, cmd, None, limit, self.reads) or build_split(self.m, cmd, limit))
 
     def stack(self, mi: int, ai: int) -> StackTable | CommandList | None:
         """Module ``mi``'s stacked table for action ``ai``, built after a few blocks; the
@@ -352,7 +354,8 @@ class Expander:
         return got
 
     @staticmethod
-    def table_key(env: Env, t: CommandTable | GuardTable | StackTable) -> np.ndarray:
+    def table_key(env: Env, t: CommandTable | GuardTable | StackTable | UpdatePart
+                  ) -> np.ndarray:
         """Each state's index into ``t`` (cached on the block)."""
         ck = ("table key", t.vars)
         got = env.cache.get(ck)
@@ -374,8 +377,10 @@ class Expander:
         t = self.tables.get(id(cmd))
         if t is not None:
             k = self.table_key(env, t)[idx]
-            if t.bad is None or not t.bad[k].any():
-                P, D, E = t.P[:, k], t.D[:, k], t.E[:, k]
+            D = self.part_changes(env, t, idx)
+            if D is not None and (t.bad is None or not t.bad[k].any()):
+                P, E = t.P[:, k], t.E[:, k]
+                D = t.D[:, k] if D is True else D
                 sub = None
                 for j, br in enumerate(cmd.branches):
                     if br.prob is not None and self.exact_ok:
@@ -383,6 +388,20 @@ class Expander:
                         self.account(br, P[j], sub, cmd, idx)
                 return Slots(P, D, E)
         return self.command_slots(cmd, env.take(idx), idx)
+
+    def part_changes(self, env: Env, t: CommandTable, idx: np.ndarray
+                     ) -> np.ndarray | bool | None:
+        """The code changes of ``t``'s update parts at the states ``idx`` of ``env``
+        (branches x states), True if it has none, None if one would report something."""
+        if not t.parts:
+            return True
+        D = None
+        for part in t.parts:
+            k = self.table_key(env, part)[idx]
+            if part.bad is not None and part.bad[k].any():
+                return None
+            D = part.D[:, k] if D is None else D + part.D[:, k]
+        return D
 
     def _guard(self, cmd: Command, env: Env, active: np.ndarray) -> np.ndarray:
         """Where ``cmd`` is enabled among the active states (its guard needed only there)."""

@@ -47,7 +47,7 @@ def stacked_choices(ex: Expander, ai: int, mods: list[int], env: Env, active: np
         guards.append(got[1])
     if not all(g.any() for g in guards):  # no combination: nothing evaluated, or reported
         return _none()
-    if any(_bad(st, key, g) for st, key, g in zip(stacks, keys, guards, strict=True)):
+    if any(_bad(ex, env, st, key, g) for st, key, g in zip(stacks, keys, guards, strict=True)):
         return None
     if math.prod(g.shape[0] for g in guards) >= 1 << 62:
         return None
@@ -120,14 +120,21 @@ def _flat_rows(ex: Expander, st: CommandList, flat: FlatTables, env: Env) -> np.
     return got
 
 
-def _bad(st: StackTable | CommandList, key, g: np.ndarray) -> bool:
+def _bad(ex: Expander, env: Env, st: StackTable | CommandList, key, g: np.ndarray) -> bool:
     """Whether evaluating a command where it is enabled would report something."""
     if isinstance(st, StackTable):
         return st.bad is not None and bool((st.bad[:, key] & g).any())
     if st.flat is not None:
         return st.flat.bad is not None and bool((st.flat.bad[key] & g).any())
-    return any(isinstance(t, CommandTable) and t.bad is not None and bool((t.bad[k] & g[c]).any())
-               for c, (t, k) in enumerate(zip(st.tables, key, strict=True)))
+    for c, (t, k) in enumerate(zip(st.tables, key, strict=True)):
+        if not isinstance(t, CommandTable):
+            continue
+        if t.bad is not None and bool((t.bad[k] & g[c]).any()):
+            return True
+        for part in t.parts:
+            if part.bad is not None and bool((part.bad[ex.table_key(env, part)] & g[c]).any()):
+                return True
+    return False
 
 
 def _slots(ex: Expander, cmds: list[Command], st: StackTable | CommandList, key,
@@ -151,8 +158,10 @@ def _slots(ex: Expander, cmds: list[Command], st: StackTable | CommandList, key,
         sel = order[bounds[i]:bounds[i + 1]]
         t = st.tables[c]
         if isinstance(t, CommandTable):
-            k = key[c][state[sel]]
-            P_c, D_c, E_c = t.P[:, k], t.D[:, k], t.E[:, k]
+            at = state[sel]
+            k = key[c][at]
+            P_c, E_c = t.P[:, k], t.E[:, k]
+            D_c = t.D[:, k] if not t.parts else ex.part_changes(env, t, at)
         else:
             gidx = np.flatnonzero(guard[c])
             s = ex.slots(cmds[c], env, gidx)

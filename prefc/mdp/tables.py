@@ -56,6 +56,23 @@ class CommandTable:
     D: np.ndarray  # int64 (K, S): change of the state code
     E: np.ndarray  # bool (K, S): goes to s⊥
     bad: np.ndarray | None  # bool (S,): evaluating the branches would report something
+    # a command reading too many variables for one table: its updates' code changes, each
+    # part over the variables its updates read (``D`` above is then zero)
+    parts: tuple[UpdatePart, ...] = ()
+
+
+@dataclass
+class UpdatePart:
+    """Some updates of a command on every valuation of the variables they read and write:
+    their code change per branch (``D``) and where one of them fails or leaves its range
+    (``bad``, whether the branch is taken or not)."""
+
+    vars: tuple[int, ...]
+    names: tuple[str, ...]
+    los: tuple[int, ...]
+    strides: tuple[int, ...]
+    D: np.ndarray  # int64 (K, S)
+    bad: np.ndarray | None  # bool (S,)
 
 
 Reads = Callable[[SymbolicModel, Command], set[int]]
@@ -164,6 +181,80 @@ def _valuations(model: SymbolicModel, var_ids: tuple[int, ...], limit: int
     return Env(size, cols), tuple(strides)
 
 
+def build_split(model: SymbolicModel, cmd: Command, limit: int) -> CommandTable | None:
+    """``cmd``'s table with its updates apart (:class:`UpdatePart`), for a command whose
+    variables together have more than ``limit`` valuations: its guard and probabilities
+    over the variables they read, its updates grouped over at most ``limit`` valuations
+    each; None if either does not fit (or a name the table cannot see)."""
+    if not _typed(cmd):
+        return None
+    base: set[int] = node_variables(model, cmd.node.guard)
+    for br in cmd.branches:
+        if br.node.prob is not None:
+            base |= node_variables(model, br.node.prob)
+    groups: list[tuple[set[int], list[tuple[int, object]]]] = []
+    for k, br in enumerate(cmd.branches):
+        for up in br.updates:
+            groups.append((node_variables(model, up.node.value) | {up.var}, [(k, up)]))
+    groups = _merged(model, groups, limit)
+    if groups is None or not groups:
+        return None
+    space = _valuations(model, tuple(sorted(base)), limit)
+    if space is None:
+        return None
+    try:
+        table = _tabulate(model, cmd, space[0], tuple(sorted(base)), space[1], updates=False)
+        parts = tuple(_update_part(model, cmd, vs, ups, limit) for vs, ups in groups)
+    except KeyError:
+        return None
+    table.parts = parts
+    return table
+
+
+def _merged(model: SymbolicModel, groups: list, limit: int) -> list | None:
+    """The update groups joined greedily (largest first, each into the group it grows
+    least, then the smallest) while a union has at most ``limit`` valuations; None if one
+    group alone has more."""
+
+    def size(vs: set[int]) -> int:
+        return math.prod(model.variables[i].radix for i in vs)
+
+    out: list[tuple[set[int], list]] = []
+    for vs, ups in sorted(groups, key=lambda g: -size(g[0])):
+        if size(vs) > limit:
+            return None
+        fits = [(size(vs | o[0]) // size(o[0]), size(vs | o[0]), i)
+                for i, o in enumerate(out) if size(vs | o[0]) <= limit]
+        if fits:
+            i = min(fits)[2]
+            out[i] = (out[i][0] | vs, out[i][1] + ups)
+        else:
+            out.append((set(vs), list(ups)))
+    return out
+
+
+def _update_part(model: SymbolicModel, cmd: Command, var_set: set[int], ups: list,
+                 limit: int) -> UpdatePart:
+    var_ids = tuple(sorted(var_set))
+    space = _valuations(model, var_ids, limit)
+    assert space is not None
+    env, strides = space
+    D = np.zeros((len(cmd.branches), env.n), dtype=np.int64)
+    bad: np.ndarray | None = None
+    for k, up in ups:
+        var = model.variables[up.var]
+        new, failed = _eval(up.value, env, None)
+        new = new.astype(np.int64, copy=False)
+        bad = _or(bad, failed)
+        bad = _or(bad, (new < var.lo) | (new > var.hi))
+        D[k] += (new - env.cols[var.name]) * var.mult
+    if bad is not None and not bad.any():
+        bad = None
+    names = tuple(model.variables[i].name for i in var_ids)
+    los = tuple(model.variables[i].lo for i in var_ids)
+    return UpdatePart(var_ids, names, los, strides, D, bad)
+
+
 @dataclass
 class GuardTable:
     """A command's guard alone on every valuation of the variables it reads (the command
@@ -199,7 +290,7 @@ def build_guard(model: SymbolicModel, cmd: Command, limit: int) -> GuardTable | 
 
 
 def _tabulate(model: SymbolicModel, cmd: Command, env: Env, var_ids: tuple[int, ...],
-              strides: tuple[int, ...]) -> CommandTable:
+              strides: tuple[int, ...], updates: bool = True) -> CommandTable:
     n = env.n
     guard, guard_bad = _eval(cmd.guard, env, None)
     guard = np.asarray(guard, dtype=bool)
@@ -220,7 +311,7 @@ def _tabulate(model: SymbolicModel, cmd: Command, env: Env, var_ids: tuple[int, 
         if br.end:
             E[k] = True
             continue
-        for up in br.updates:
+        for up in br.updates if updates else ():
             var = model.variables[up.var]
             used = P[k] > 0
             new, failed = _eval(up.value, env, used)
@@ -288,7 +379,7 @@ def flat_tables(lst: CommandList) -> FlatTables | None:
     guard tabulated."""
     if lst.flat is not None:
         return lst.flat
-    ts = [t for t in lst.tables if isinstance(t, CommandTable)]
+    ts = [t for t in lst.tables if isinstance(t, CommandTable) and not t.parts]
     if len(ts) < len(lst.tables):
         return None
     sizes = [t.guard.shape[0] for t in ts]
@@ -331,7 +422,7 @@ def build_stack(model: SymbolicModel, cmds: list[Command], limit: int = TABLE_LI
     if not joint or len(cmds) * math.prod(model.variables[i].radix for i in var_ids) > limit:
         each: list[CommandTable | GuardTable | None] = []
         for c in cmds:
-            t = build_table(model, c, None, limit, read)
+            t = build_table(model, c, None, limit, read) or build_split(model, c, limit)
             each.append(t if t is not None else build_guard(model, c, limit))
         if any(t is None for t in each) or all(isinstance(t, GuardTable) for t in each):
             return None
