@@ -29,6 +29,7 @@ from prefc.base.diagnostics import Label, Reporter
 from prefc.base.source import Span
 from prefc.mdp.codes import FLOAT_EXACT, decode_codes
 from prefc.mdp.combine import Slots, enabled_pairs, gather_slots, merged_rows
+from prefc.mdp.keys import TableKeys
 from prefc.mdp.stacked import stacked_choices
 from prefc.mdp.tables import (
     CommandList,
@@ -131,6 +132,7 @@ class Expander:
         # cost of a block that does not shrink with the block
         self.evaluated = 0
         self.guards: dict[object, GuardTable | None] = {}
+        self.keys = TableKeys(self.radix, self.mult)
         self.stacks: dict[tuple[int, int], StackTable | CommandList | None] = {}
         fan = 0
         for ai in range(len(model.actions)):
@@ -353,23 +355,12 @@ class Expander:
             got = cache[key] = build(table_limit(uses))
         return got
 
-    @staticmethod
-    def table_key(env: Env, t: CommandTable | GuardTable | StackTable | UpdatePart
+    def table_key(self, env: Env, t: CommandTable | GuardTable | StackTable | UpdatePart
                   ) -> np.ndarray:
-        """Each state's index into ``t`` (cached on the block)."""
-        ck = ("table key", t.vars)
-        got = env.cache.get(ck)
-        if got is None:
-            got = None
-            for name, lo, stride in zip(t.names, t.los, t.strides, strict=True):
-                part = env.cols[name] - lo
-                if stride != 1:
-                    part = part * stride
-                got = part if got is None else got + part
-            if got is None:
-                got = np.zeros(env.n, dtype=np.int64)
-            env.cache[ck] = got
-        return got
+        """Each state's index into ``t`` (cached on the block; :mod:`prefc.mdp.keys`)."""
+        cols = env.cols
+        root = isinstance(cols, Columns) and cols.parent is None
+        return self.keys.key(env, t, cols.codes if root else None)  # type: ignore[union-attr]
 
     def slots(self, cmd: Command, env: Env, idx: np.ndarray) -> Slots:
         """``cmd`` on the states at positions ``idx`` of ``env`` (from its table if it has

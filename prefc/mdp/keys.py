@@ -1,0 +1,89 @@
+"""Each state's index into a table over some variables (Σ (value − lo) · stride, the key
+of :mod:`prefc.mdp.tables`), for a block of states. On a small block the keys of every
+table met so far come out of one matrix product of their strides and the block's digits
+(a few numpy calls per block, not a few per table and block: what a deep model's many small
+blocks cost); the product is a sparse one, in scipy (a dense one would go to a threaded BLAS,
+whose threads wait for a busy core)."""
+
+from __future__ import annotations
+
+from typing import Protocol
+
+import numpy as np
+import scipy.sparse as sp
+
+from prefc.mdp.codes import FLOAT_EXACT
+from prefc.spec.values import Env
+
+KEYS_AT_ONCE = 8192  # blocks up to this many states get every known table's keys at once
+EVERY = "every table key"  # the block cache's entry of those keys (tables x states)
+
+
+class Keyed(Protocol):
+    vars: tuple[int, ...]
+    names: tuple[str, ...]
+    los: tuple[int, ...]
+    strides: tuple[int, ...]
+
+
+def plain_key(env: Env, t: Keyed) -> np.ndarray:
+    """``t``'s key on ``env`` from its variable columns."""
+    got = None
+    for name, lo, stride in zip(t.names, t.los, t.strides, strict=True):
+        part = env.cols[name] - lo
+        if stride != 1:
+            part = part * stride
+        got = part if got is None else got + part
+    return np.zeros(env.n, dtype=np.int64) if got is None else got
+
+
+class TableKeys:
+    """The tables' keys, cached on each block; the tables met on a block whose codes are
+    known are remembered (their strides one row of a matrix) for the blocks after it."""
+
+    def __init__(self, radix: np.ndarray, mult: np.ndarray):
+        self.radix, self.mult = radix.astype(np.float64), mult.astype(np.float64)
+        # float division of the codes is exact (FLOAT_EXACT), and so is a key's sum
+        self.exact = bool(len(radix) == 0 or float(mult[0] * radix[0]) <= FLOAT_EXACT)
+        self.rows: dict[tuple[int, ...], int] = {}
+        self.specs: list[tuple[tuple[int, ...], tuple[int, ...]]] = []
+        self.matrix: sp.csr_matrix | None = None
+        self.used = np.empty(0, dtype=np.int64)  # the variables some table reads
+
+    def key(self, env: Env, t: Keyed, codes: np.ndarray | None) -> np.ndarray:
+        """``t``'s key on ``env`` (``codes``: the block's codes, None for a sub-block)."""
+        ck = ("table key", t.vars)
+        got = env.cache.get(ck)
+        if got is not None:
+            return got
+        row = self.rows.get(t.vars)
+        if codes is not None and row is not None and env.n <= KEYS_AT_ONCE:
+            every = env.cache.get(EVERY)
+            if every is None:
+                every = env.cache[EVERY] = self._every(codes)
+            got = every[row] if row < len(every) else plain_key(env, t)
+        else:
+            got = plain_key(env, t)
+            if codes is not None and self.exact and row is None:
+                self.rows[t.vars] = len(self.specs)
+                self.specs.append((t.vars, t.strides))
+                self.matrix = None
+        env.cache[ck] = got
+        return got
+
+    def _every(self, codes: np.ndarray) -> np.ndarray:
+        """Every remembered table's key on the block of ``codes`` (tables x states)."""
+        if self.matrix is None:  # sparse: a dense product would go to a threaded BLAS
+            self.used = np.array(sorted({v for vs, _ in self.specs for v in vs}), np.int64)
+            col = {v: i for i, v in enumerate(self.used.tolist())}
+            rows, cols, vals = [], [], []
+            for r, (vs, strides) in enumerate(self.specs):
+                rows += [r] * len(vs)
+                cols += [col[v] for v in vs]
+                vals += [float(x) for x in strides]
+            self.matrix = sp.csr_matrix((vals, (rows, cols)),
+                                        shape=(len(self.specs), len(self.used)))
+        m, r = self.mult[self.used][:, None], self.radix[self.used][:, None]
+        q = np.floor(codes.astype(np.float64)[None, :] / m)  # code // mult, exactly
+        q -= np.floor(q / r) * r  # the digits (value − lo) of the variables used
+        return (self.matrix @ q).astype(np.int64)

@@ -1,0 +1,65 @@
+"""The tables' keys of a block all at once (:mod:`prefc.mdp.keys`) equal those from the
+variable columns, on blocks of any size and on sub-blocks, for tables met in any order."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+import prefc.mdp.keys as keys_module
+from prefc.base.diagnostics import Reporter
+from prefc.mdp.expand import Expander
+from prefc.spec.model import check_model
+from prefc.spec.names import collect
+
+from .mdp_util import items_of
+
+
+@dataclass
+class Spec:
+    vars: tuple[int, ...]
+    names: tuple[str, ...]
+    los: tuple[int, ...]
+    strides: tuple[int, ...]
+
+
+MODEL = """mdp { module m { a : [-2..3] init 0; b : [0..6] init 0; c : bool init false;
+  d : [5..9] init 5; [go] a < 3 -> (a'=a+1); } }"""
+
+
+def specs(ex: Expander, rng) -> list[Spec]:
+    out = []
+    for _ in range(6):
+        vs = tuple(sorted(rng.choice(4, int(rng.integers(0, 4)), replace=False).tolist()))
+        radix = [int(ex.radix[v]) for v in vs]
+        strides = tuple(math.prod(radix[i + 1:]) for i in range(len(vs)))
+        out.append(Spec(vs, tuple(ex.names[v] for v in vs),
+                        tuple(int(ex.lo[v]) for v in vs), strides))
+    return out
+
+
+def test_every_key_at_once_equals_the_plain_key(monkeypatch) -> None:
+    reporter = Reporter()
+    model = check_model(collect(items_of(MODEL), reporter), {})
+    assert model is not None
+    ex = Expander(model, reporter)
+    rng = np.random.default_rng(3)
+    tables = specs(ex, rng)
+    at_once = 0
+    for trial in range(40):
+        n = int(rng.integers(1, 300))
+        if trial == 30:  # larger blocks than KEYS_AT_ONCE: from the columns
+            monkeypatch.setattr(keys_module, "KEYS_AT_ONCE", 16)
+        codes = rng.integers(0, ex.space, n)
+        env = ex.env(codes)
+        sub = env.take(np.flatnonzero(rng.random(n) < 0.5))
+        for t in rng.permutation(len(tables)).tolist():
+            got = ex.table_key(env, tables[t])
+            plain = keys_module.plain_key(ex.env(codes), tables[t])
+            assert got.dtype == np.int64 and np.array_equal(got, plain)
+            assert np.array_equal(ex.table_key(sub, tables[t]),
+                                  keys_module.plain_key(sub, tables[t]))
+        at_once += keys_module.EVERY in env.cache
+    assert 20 <= at_once < 40  # after the first blocks, every key at once while small
