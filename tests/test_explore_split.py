@@ -46,10 +46,25 @@ def recorded(monkeypatch) -> list:
 
 
 def test_a_split_table_gives_the_expressions_mdp(monkeypatch) -> None:
+    """`go`'s table: its guard over a, its updates in two parts; laid end to end with its
+    action's other commands (none here), its code changes read from the parts."""
+    import prefc.mdp.stacked as stacked_module
+
     monkeypatch.setattr(tables_module, "TABLE_AFTER", 0)
     built = recorded(monkeypatch)
+    flats = []
+    real_flat = stacked_module.flat_tables
+
+    def recording(lst):
+        got = real_flat(lst)
+        if got is not None and got.split:
+            flats.append(got)
+        return got
+
+    monkeypatch.setattr(stacked_module, "flat_tables", recording)
     graph, ref = both(SPLIT, monkeypatch)
     assert built, "no split table was built"
+    assert flats and flats[0].split == (0,) and not flats[0].D.any()
     go = built[0]
     assert go.names == ("a",) and go.guard.tolist() == [True] * 7 + [False]
     assert not go.D.any() and len(go.parts) == 2

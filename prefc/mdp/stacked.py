@@ -16,7 +16,14 @@ import numpy as np
 
 from prefc.mdp.codes import distinct
 from prefc.mdp.combine import joined_pairs
-from prefc.mdp.tables import CommandList, CommandTable, FlatTables, StackTable, flat_tables
+from prefc.mdp.tables import (
+    CommandList,
+    CommandTable,
+    FlatTables,
+    GuardTable,
+    StackTable,
+    flat_tables,
+)
 from prefc.spec.model import Command
 from prefc.spec.values import Env
 
@@ -125,14 +132,24 @@ def _bad(ex: Expander, env: Env, st: StackTable | CommandList, key, g: np.ndarra
     if isinstance(st, StackTable):
         return st.bad is not None and bool((st.bad[:, key] & g).any())
     if st.flat is not None:
-        return st.flat.bad is not None and bool((st.flat.bad[key] & g).any())
+        if st.flat.bad is not None and bool((st.flat.bad[key] & g).any()):
+            return True
+        return any(_bad_parts(ex, env, st.tables[c], g[c]) for c in st.flat.split)
     for c, (t, k) in enumerate(zip(st.tables, key, strict=True)):
         if not isinstance(t, CommandTable):
             continue
         if t.bad is not None and bool((t.bad[k] & g[c]).any()):
             return True
+        if _bad_parts(ex, env, t, g[c]):
+            return True
+    return False
+
+
+def _bad_parts(ex: Expander, env: Env, t: CommandTable | GuardTable, g: np.ndarray) -> bool:
+    """Whether an update part of ``t`` fails or leaves a range where ``g`` holds."""
+    if isinstance(t, CommandTable):
         for part in t.parts:
-            if part.bad is not None and bool((part.bad[ex.table_key(env, part)] & g[c]).any()):
+            if part.bad is not None and bool((part.bad[ex.table_key(env, part)] & g).any()):
                 return True
     return False
 
@@ -147,7 +164,16 @@ def _slots(ex: Expander, cmds: list[Command], st: StackTable | CommandList, key,
         return st.P[rows].T, st.D[rows].T, st.E[rows].T
     if st.flat is not None:
         rows = key[choice, state]
-        return st.flat.P[rows].T, st.flat.D[rows].T, st.flat.E[rows].T
+        P, D, E = st.flat.P[rows].T, st.flat.D[rows].T, st.flat.E[rows].T
+        for c in st.flat.split:  # the code changes of split tables from their parts
+            sel = np.flatnonzero(choice == c)
+            if len(sel):
+                t = st.tables[c]
+                assert isinstance(t, CommandTable)
+                part = ex.part_changes(env, t, state[sel])
+                assert isinstance(part, np.ndarray)
+                D[:part.shape[0], sel] += part
+        return P, D, E
     K = max(len(c.branches) for c in cmds)
     n = len(state)
     P, D, E = np.zeros((K, n)), np.zeros((K, n), np.int64), np.zeros((K, n), bool)

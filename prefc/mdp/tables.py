@@ -357,6 +357,7 @@ class CommandList:
     tables: list[CommandTable | GuardTable]
     const: bool  # every probability is a constant
     flat: FlatTables | None = None  # the tables end to end, once all are tabulated whole
+    # (a split table's updates stay in its parts)
 
 
 @dataclass
@@ -372,6 +373,7 @@ class FlatTables:
     D: np.ndarray  # int64 (R, K)
     E: np.ndarray  # bool (R, K)
     bad: np.ndarray | None  # bool (R,)
+    split: tuple[int, ...] = ()  # the commands with update parts (their D above is zero)
 
 
 def flat_tables(lst: CommandList) -> FlatTables | None:
@@ -379,7 +381,7 @@ def flat_tables(lst: CommandList) -> FlatTables | None:
     guard tabulated."""
     if lst.flat is not None:
         return lst.flat
-    ts = [t for t in lst.tables if isinstance(t, CommandTable) and not t.parts]
+    ts = [t for t in lst.tables if isinstance(t, CommandTable)]
     if len(ts) < len(lst.tables):
         return None
     sizes = [t.guard.shape[0] for t in ts]
@@ -399,7 +401,8 @@ def flat_tables(lst: CommandList) -> FlatTables | None:
     lst.flat = FlatTables(offsets, np.concatenate([np.broadcast_to(t.guard, (size,))
                                                    for t, size in zip(ts, sizes, strict=True)]),
                           joined([t.guard_bad for t in ts]), P, D, E,
-                          joined([t.bad for t in ts]))
+                          joined([t.bad for t in ts]),
+                          tuple(c for c, t in enumerate(ts) if t.parts))
     return lst.flat
 
 
