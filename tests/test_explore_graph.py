@@ -323,6 +323,29 @@ def test_the_hashed_code_index_maps_every_code_it_was_given() -> None:
     assert 2 * len(ref) <= len(index.keys)
 
 
+def test_codes_added_from_where_their_lookup_ended_are_found() -> None:
+    """New codes probed from the empty slots their lookup met (repeated codes in one
+    lookup, several new codes ending at one empty slot) map as a dict does, through
+    resizes."""
+    rng = np.random.default_rng(11)
+    index = graph_module.CodeIndex(1 << 60, 0)
+    ref: dict[int, int] = {}
+    shared = 0
+    for _ in range(30):
+        codes = rng.integers(0, 1 << 59, 64)[rng.integers(0, 64, 300)]  # with repeats
+        known = index.lookup(codes)
+        assert known.tolist() == [ref.get(c, -1) for c in codes.tolist()]
+        new, first = np.unique(codes[known < 0], return_index=True)
+        ids = np.arange(len(ref), len(ref) + len(new))
+        ends = index.ends[known < 0][first]
+        shared += len(ends) - len(np.unique(ends))
+        index.add(new, ids, ends)
+        ref.update(zip(new.tolist(), ids.tolist(), strict=True))
+        probe = np.concatenate([codes, rng.integers(0, 1 << 59, 50)])
+        assert index.lookup(probe).tolist() == [ref.get(c, -1) for c in probe.tolist()]
+    assert len(ref) > 1000 and index.n == len(ref) and shared > 0
+
+
 def test_the_dense_code_index_maps_every_code_it_was_given() -> None:
     """The dense index (zeroed table of id + 1) against a dict, id 0 included."""
     rng = np.random.default_rng(3)

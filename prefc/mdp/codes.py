@@ -59,6 +59,9 @@ class CodeIndex:
             out -= 1
             return out
         out = np.full(codes.shape, -1, dtype=np.int64)
+        # where each code missing from the table met an empty slot: where :meth:`add` may
+        # start probing for it (while the table is not reallocated)
+        self.ends = ends = np.empty(codes.shape, dtype=np.int64)
         pending = np.arange(len(codes))
         slot = self._slot(codes)
         mask = len(self.keys) - 1
@@ -66,16 +69,20 @@ class CodeIndex:
             found = self.keys[slot]
             hit = found == codes[pending]
             out[pending[hit]] = self.vals[slot[hit]]
-            more = ~hit & (found >= 0)
+            more = found >= 0
+            ends[pending[~more]] = slot[~more]
+            more &= ~hit
             pending, slot = pending[more], (slot[more] + 1) & mask
         return out
 
-    def add(self, codes: np.ndarray, ids: np.ndarray) -> None:
-        """Add new codes (distinct, not in the index yet)."""
+    def add(self, codes: np.ndarray, ids: np.ndarray, ends: np.ndarray | None = None) -> None:
+        """Add new codes (distinct, not in the index yet); ``ends``: their :attr:`ends` of
+        the last lookup, if no code was added since."""
         if self.dense is not None:
             self.dense[codes] = ids + 1
             return
         if 4 * (self.n + len(codes)) > len(self.keys):
+            ends = None
             cap = len(self.keys)
             while 4 * (self.n + len(codes)) > cap:
                 cap *= 2
@@ -84,11 +91,14 @@ class CodeIndex:
             self._alloc(cap)
             self.n = 0
             self._insert(old_keys[used], old_vals[used])
-        self._insert(codes, ids)
+        self._insert(codes, ids, ends)
 
-    def _insert(self, codes: np.ndarray, ids: np.ndarray) -> None:
+    def _insert(self, codes: np.ndarray, ids: np.ndarray, ends: np.ndarray | None = None
+                ) -> None:
+        # linear probing: a code's probe sequence is full up to the empty slot its lookup
+        # met, so probing may start there
         mask = len(self.keys) - 1
-        slot = self._slot(codes)
+        slot = self._slot(codes) if ends is None else ends
         self.n += len(codes)
         while len(codes):
             free = self.keys[slot] < 0

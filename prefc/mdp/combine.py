@@ -90,10 +90,11 @@ def joined_pairs(guards: list[np.ndarray], active: np.ndarray
             reps = np.repeat(np.arange(len(state)), count)
             offset = np.arange(len(reps)) - np.repeat(np.cumsum(count) - count, count)
             state, code = state[reps], code[reps] * size + at_cmd[first[reps] + offset]
-    order = np.lexsort((state, code))
+    # the pairs come by state already: a stable sort by combination is lexsort((state, code))
+    order = np.argsort(code, kind="stable")
     state, code = state[order], code[order]
-    rank = np.cumsum(np.concatenate([[False], code[1:] != code[:-1]])) if len(code) \
-        else code
+    rank = np.zeros(len(code), dtype=np.int64)
+    np.cumsum(code[1:] != code[:-1], out=rank[1:])
     choice = np.empty((len(sizes), len(code)), dtype=np.int64)
     rest = code
     for j in range(len(sizes) - 1, -1, -1):

@@ -362,6 +362,12 @@ class Expander:
         root = isinstance(cols, Columns) and cols.parent is None
         return self.keys.key(env, t, cols.codes if root else None)  # type: ignore[union-attr]
 
+    def stacked_keys(self, env: Env, tables: list) -> np.ndarray:
+        """The keys of ``tables`` on the block (tables x states)."""
+        cols = env.cols
+        root = isinstance(cols, Columns) and cols.parent is None
+        return self.keys.stacked(env, tables, cols.codes if root else None)  # type: ignore[union-attr]
+
     def slots(self, cmd: Command, env: Env, idx: np.ndarray) -> Slots:
         """``cmd`` on the states at positions ``idx`` of ``env`` (from its table if it has
         one and nothing there needs reporting, else from its expressions)."""

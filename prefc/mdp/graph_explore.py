@@ -259,7 +259,8 @@ class GraphExplorer:
             self._grow(n0 + len(u))
             fresh = np.arange(n0, n0 + len(u), dtype=np.int64)
             self.code[fresh] = u[order]
-            self.index.add(u[order], fresh)
+            ends = self.index.ends[new][first[order]] if self.index.dense is None else None
+            self.index.add(u[order], fresh, ends)
             self.n_ids += len(u)
             ids[new] = n0 + rank[inverse.reshape(-1)]
         return ids

@@ -71,6 +71,18 @@ class TableKeys:
         env.cache[ck] = got
         return got
 
+    def stacked(self, env: Env, tables: list, codes: np.ndarray | None) -> np.ndarray:
+        """The keys of several tables (tables x states), at once where all are remembered."""
+        if codes is not None and env.n <= KEYS_AT_ONCE:
+            rows = [self.rows.get(t.vars) for t in tables]
+            if None not in rows:
+                every = env.cache.get(EVERY)
+                if every is None:
+                    every = env.cache[EVERY] = self._every(codes)
+                if max(rows) < len(every):  # type: ignore[type-var]
+                    return every[rows]
+        return np.stack([self.key(env, t, codes) for t in tables])
+
     def _every(self, codes: np.ndarray) -> np.ndarray:
         """Every remembered table's key on the block of ``codes`` (tables x states)."""
         if self.matrix is None:  # sparse: a dense product would go to a threaded BLAS
