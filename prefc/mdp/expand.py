@@ -316,7 +316,7 @@ class Expander:
         with the larger limits later blocks allow."""
         got = self.stacks.get((mi, ai))
         if isinstance(got, CommandList):
-            if any(isinstance(t, GuardTable) for t in got.tables):
+            if got.flat is None and any(isinstance(t, GuardTable) for t in got.tables):
                 self._upgrade(got, (mi, ai))
             return got
         return self._tabulated(self.stacks, (mi, ai), lambda limit: build_stack(
@@ -362,11 +362,13 @@ class Expander:
         root = isinstance(cols, Columns) and cols.parent is None
         return self.keys.key(env, t, cols.codes if root else None)  # type: ignore[union-attr]
 
-    def stacked_keys(self, env: Env, tables: list) -> np.ndarray:
-        """The keys of ``tables`` on the block (tables x states)."""
+    def laid_keys(self, env: Env, name: object, tables: list, offsets: np.ndarray
+                  ) -> np.ndarray:
+        """The keys of ``tables`` laid end to end on the block (tables x states)."""
         cols = env.cols
         root = isinstance(cols, Columns) and cols.parent is None
-        return self.keys.stacked(env, tables, cols.codes if root else None)  # type: ignore[union-attr]
+        return self.keys.laid(env, name, tables, offsets,
+                              cols.codes if root else None)  # type: ignore[union-attr]
 
     def slots(self, cmd: Command, env: Env, idx: np.ndarray) -> Slots:
         """``cmd`` on the states at positions ``idx`` of ``env`` (from its table if it has

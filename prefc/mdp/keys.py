@@ -45,8 +45,9 @@ class TableKeys:
         self.radix, self.mult = radix.astype(np.float64), mult.astype(np.float64)
         # float division of the codes is exact (FLOAT_EXACT), and so is a key's sum
         self.exact = bool(len(radix) == 0 or float(mult[0] * radix[0]) <= FLOAT_EXACT)
-        self.rows: dict[tuple[int, ...], int] = {}
-        self.specs: list[tuple[tuple[int, ...], tuple[int, ...]]] = []
+        self.rows: dict[object, int] = {}  # a table's variables (or a list's key) -> row
+        # each row's variables, strides and constant term (a list's offset of its table)
+        self.specs: list[tuple[tuple[int, ...], tuple[int, ...], int]] = []
         self.matrix: sp.csr_matrix | None = None
         self.used = np.empty(0, dtype=np.int64)  # the variables some table reads
 
@@ -66,36 +67,48 @@ class TableKeys:
             got = plain_key(env, t)
             if codes is not None and self.exact and row is None:
                 self.rows[t.vars] = len(self.specs)
-                self.specs.append((t.vars, t.strides))
+                self.specs.append((t.vars, t.strides, 0))
                 self.matrix = None
         env.cache[ck] = got
         return got
 
-    def stacked(self, env: Env, tables: list, codes: np.ndarray | None) -> np.ndarray:
-        """The keys of several tables (tables x states), at once where all are remembered."""
-        if codes is not None and env.n <= KEYS_AT_ONCE:
-            rows = [self.rows.get(t.vars) for t in tables]
-            if None not in rows:
-                every = env.cache.get(EVERY)
-                if every is None:
-                    every = env.cache[EVERY] = self._every(codes)
-                if max(rows) < len(every):  # type: ignore[type-var]
-                    return every[rows]
-        return np.stack([self.key(env, t, codes) for t in tables])
+    def laid(self, env: Env, name: object, tables: list, offsets: np.ndarray,
+             codes: np.ndarray | None) -> np.ndarray:
+        """The keys of tables laid end to end (``name``: the layout, one per ``tables``),
+        each plus its offset (tables x states): rows of the block's keys at once (a view)
+        once remembered."""
+        row = self.rows.get(name)
+        if codes is not None and row is not None and env.n <= KEYS_AT_ONCE:
+            every = env.cache.get(EVERY)
+            if every is None:
+                every = env.cache[EVERY] = self._every(codes)
+            if row + len(tables) <= len(every):
+                return every[row:row + len(tables)]
+        got = np.stack([self.key(env, t, codes) for t in tables]) + offsets[:, None]
+        if codes is not None and self.exact and row is None:
+            self.rows[name] = len(self.specs)
+            self.specs += [(t.vars, t.strides, int(o))
+                           for t, o in zip(tables, offsets.tolist(), strict=True)]
+            self.matrix = None
+        return got
 
     def _every(self, codes: np.ndarray) -> np.ndarray:
         """Every remembered table's key on the block of ``codes`` (tables x states)."""
         if self.matrix is None:  # sparse: a dense product would go to a threaded BLAS
-            self.used = np.array(sorted({v for vs, _ in self.specs for v in vs}), np.int64)
+            self.used = np.array(sorted({v for vs, _, _ in self.specs for v in vs}), np.int64)
             col = {v: i for i, v in enumerate(self.used.tolist())}
+            ones = len(self.used)  # the column of the constant terms (a row of ones below)
             rows, cols, vals = [], [], []
-            for r, (vs, strides) in enumerate(self.specs):
-                rows += [r] * len(vs)
-                cols += [col[v] for v in vs]
-                vals += [float(x) for x in strides]
+            for r, (vs, strides, const) in enumerate(self.specs):
+                rows += [r] * (len(vs) + 1)
+                cols += [col[v] for v in vs] + [ones]
+                vals += [float(x) for x in strides] + [float(const)]
             self.matrix = sp.csr_matrix((vals, (rows, cols)),
-                                        shape=(len(self.specs), len(self.used)))
+                                        shape=(len(self.specs), ones + 1))
         m, r = self.mult[self.used][:, None], self.radix[self.used][:, None]
-        q = np.floor(codes.astype(np.float64)[None, :] / m)  # code // mult, exactly
-        q -= np.floor(q / r) * r  # the digits (value − lo) of the variables used
+        q = np.empty((len(self.used) + 1, len(codes)))
+        digits = q[:-1]
+        np.floor(np.divide(codes.astype(np.float64)[None, :], m, out=digits), out=digits)
+        digits -= np.floor(digits / r) * r  # the digits (value − lo) of the variables used
+        q[-1] = 1.0
         return (self.matrix @ q).astype(np.int64)

@@ -122,7 +122,7 @@ def _flat_rows(ex: Expander, st: CommandList, flat: FlatTables, env: Env) -> np.
     ck = ("flat rows", id(flat))
     got = env.cache.get(ck)
     if got is None:
-        got = env.cache[ck] = ex.stacked_keys(env, st.tables) + flat.offsets[:, None]
+        got = env.cache[ck] = ex.laid_keys(env, ck, st.tables, flat.offsets)
     return got
 
 
