@@ -78,9 +78,17 @@ def joined_pairs(guards: list[np.ndarray], active: np.ndarray
         return state, np.empty((len(sizes), 0), np.int64), state
     code = np.zeros(len(state), dtype=np.int64)
     at = [g[:, state] for g in guards]
-    if all((a.sum(axis=0) == 1).all() for a in at):  # one command per module and state
-        for a, size in zip(at, sizes, strict=True):
-            code = code * size + a.argmax(axis=0)
+    # one command per module and state (each has at least one there)
+    if all(np.count_nonzero(a) == len(state) for a in at):
+        picks = np.empty((len(sizes), len(state)), dtype=np.int64)
+        for j, (a, size) in enumerate(zip(at, sizes, strict=True)):
+            picks[j] = a.argmax(axis=0)
+            code = code * size + picks[j]
+        order = np.argsort(code, kind="stable")  # as below, without decoding the code
+        code = code[order]
+        rank = np.zeros(len(code), dtype=np.int64)
+        np.cumsum(code[1:] != code[:-1], out=rank[1:])
+        return state[order], picks[:, order], rank
     else:
         for g, size in zip(guards, sizes, strict=True):
             at_state, at_cmd = np.nonzero(g.T)  # the enabled pairs, by state

@@ -84,7 +84,7 @@ class TableKeys:
                 every = env.cache[EVERY] = self._every(codes)
             if row + len(tables) <= len(every):
                 return every[row:row + len(tables)]
-        got = np.stack([self.key(env, t, codes) for t in tables]) + offsets[:, None]
+        got = np.stack([plain_key(env, t) for t in tables]) + offsets[:, None]
         if codes is not None and self.exact and row is None:
             self.rows[name] = len(self.specs)
             self.specs += [(t.vars, t.strides, int(o))
@@ -105,10 +105,17 @@ class TableKeys:
                 vals += [float(x) for x in strides] + [float(const)]
             self.matrix = sp.csr_matrix((vals, (rows, cols)),
                                         shape=(len(self.specs), ones + 1))
-        m, r = self.mult[self.used][:, None], self.radix[self.used][:, None]
+        # code // mult of every variable up to the last used (exact: FLOAT_EXACT); the
+        # digit (value − lo) of variable i is that of i less r_i times that of i − 1
+        last = int(self.used[-1]) + 1 if len(self.used) else 0
+        quot = np.empty((last, len(codes)))
+        np.floor(np.divide(codes.astype(np.float64)[None, :], self.mult[:last, None],
+                           out=quot), out=quot)
         q = np.empty((len(self.used) + 1, len(codes)))
-        digits = q[:-1]
-        np.floor(np.divide(codes.astype(np.float64)[None, :], m, out=digits), out=digits)
-        digits -= np.floor(digits / r) * r  # the digits (value − lo) of the variables used
+        used = self.used
+        np.multiply(quot[np.maximum(used - 1, 0)], self.radix[used][:, None], out=q[:-1])
+        np.subtract(quot[used], q[:-1], out=q[:-1])
+        if len(used) and used[0] == 0:  # the first variable: its quotient is its digit
+            q[0] = quot[0]
         q[-1] = 1.0
         return (self.matrix @ q).astype(np.int64)
