@@ -1,7 +1,8 @@
 """The graph explorer: the reachable part of a :class:`SymbolicModel`, blocks of any shape.
 
 States are expanded (:class:`~prefc.mdp.expand.Expander`) a whole frontier at a time, and
-while frontiers stay tiny (a deep model such as a long counter) together with states
+while frontiers stay tiny and steady (a deep model such as a long counter; a speculation
+costs a renumbering of all the states at the end, which a large model waits for) with states
 predicted from the recent code deltas, speculatively: a speculative state counts only once a
 reached state leads to it (one BFS per round in scipy). A small valuation space is expanded
 whole, as one speculative round, once the batches so far have cost about as much.
@@ -39,6 +40,8 @@ SPEC_DELTAS = 4  # the most frequent code deltas used to predict states
 SPEC_LEVELS = 64  # prediction depth with more than one delta
 SPEC_ROUNDS = 4  # speculative rounds kept waiting to be reached
 SPEC_AFTER = 16  # narrow batches in a row before speculating
+SPEC_GROWTH = 2  # nor while the frontier grew or shrank more than this over those batches
+SPEC_RENUMBER = 8192  # a first speculation waits a batch per this many states (renumbered)
 # speculating costs expansions that mostly miss and a BFS over each round; it pays where a
 # block costs much whatever its size: where the last one evaluated at least this many
 # guards or commands from their expressions (not from tables), or while most predicted
@@ -239,6 +242,7 @@ class GraphExplorer:
         self.last_spec: np.ndarray | None = None
         self.spec_failures = 0
         self.narrow = 0  # consecutive batches with a narrow frontier
+        self.widths: deque[int] = deque(maxlen=SPEC_AFTER + 1)  # the last frontiers' sizes
         self.slow = 0  # guards and commands the last batch evaluated from expressions
         self.hits_ok = True  # most states of the last speculation were reached
         self.peak = 1  # the most transition entries of one state so far
@@ -266,8 +270,7 @@ class GraphExplorer:
         return ids
 
     def _grow(self, n: int) -> None:
-        cap = len(self.code)
-        if n <= cap:
+        if n <= (cap := len(self.code)):
             return
         new = max(n, 2 * cap)
         for name in ("code", "reached", "expanded", "row0", "nrows", "round_of", "mark"):
@@ -300,9 +303,12 @@ class GraphExplorer:
                 continue
             real = self._pop(self._block())
             self.narrow = self.narrow + 1 if len(real) < SPEC_FRONTIER else 0
+            self.widths.append(len(real))
+            low, high = sorted((len(real), self.widths[0]))
             worth = (self.slow >= SPEC_EVALUATED or self.hits_ok
-                     or self.narrow % SPEC_RETRY == 0)
-            spec = self._speculate(real) if self.narrow > SPEC_AFTER and worth else None
+                     or self.narrow % SPEC_RETRY == 0) and SPEC_GROWTH * low >= high
+            wait = SPEC_AFTER + (0 if self.speculated else self.n_reached // SPEC_RENUMBER)
+            spec = self._speculate(real) if self.narrow > wait and worth else None
             self._expand(real, spec)
         return self._finish()
 
@@ -462,8 +468,7 @@ class GraphExplorer:
         inside = sorted_ids[p] == dst
         g = sp.csr_matrix((np.ones(int(inside.sum()), dtype=np.int8),
                            (src[inside], order[p[inside]])), shape=(m, m))
-        key = self.n_rounds
-        self.n_rounds += 1
+        key, self.n_rounds = self.n_rounds, self.n_rounds + 1
         self.rounds[key] = _Round(ids, sorted_ids, order, g.indptr.astype(np.int64),
                                   g.indices.astype(np.int64), src[~inside], dst[~inside])
         self.round_of[ids] = key
