@@ -66,8 +66,8 @@ def test_every_key_at_once_equals_the_plain_key(monkeypatch) -> None:
 
 
 def test_tables_laid_end_to_end_get_their_offsets() -> None:
-    """A layout's keys (each table's key plus its offset) equal the plain ones, and from the
-    second block on are rows of the block's keys at once."""
+    """A layout's keys (each table's key plus its offset) equal the plain ones, and once
+    it has been met on REMEMBER_AFTER blocks are rows of the block's keys at once."""
     reporter = Reporter()
     model = check_model(collect(items_of(MODEL), reporter), {})
     assert model is not None
@@ -75,12 +75,13 @@ def test_tables_laid_end_to_end_get_their_offsets() -> None:
     rng = np.random.default_rng(5)
     tables = specs(ex, rng)
     offsets = np.cumsum([0, 40, 7, 900, 3, 12])
-    for trial in range(5):
+    after = keys_module.REMEMBER_AFTER
+    for trial in range(after + 3):
         codes = rng.integers(0, ex.space, int(rng.integers(1, 200)))
         env = ex.env(codes)
         got = ex.laid_keys(env, "layout", tables, offsets)
         want = np.stack([keys_module.plain_key(env, t) for t in tables]) + offsets[:, None]
         assert got.dtype == np.int64 and np.array_equal(got, want)
-        assert (keys_module.EVERY in env.cache) == (trial > 0)
-        if trial:
+        assert (keys_module.EVERY in env.cache) == (trial >= after)
+        if trial >= after:
             assert np.shares_memory(got, env.cache[keys_module.EVERY])

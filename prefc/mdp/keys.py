@@ -16,6 +16,9 @@ from prefc.mdp.codes import FLOAT_EXACT
 from prefc.spec.values import Env
 
 KEYS_AT_ONCE = 8192  # blocks up to this many states get every known table's keys at once
+# a table is remembered once met on this many blocks (the product's rows cost each block:
+# not for tables of the first blocks only, replaced by a layout or a larger table later)
+REMEMBER_AFTER = 8
 EVERY = "every table key"  # the block cache's entry of those keys (tables x states)
 
 
@@ -49,6 +52,7 @@ class TableKeys:
         # each row's variables, strides and constant term (a list's offset of its table)
         self.specs: list[tuple[tuple[int, ...], tuple[int, ...], int]] = []
         self.matrix: sp.csr_matrix | None = None
+        self.met: dict[object, int] = {}  # blocks that met a table not remembered yet
         self.used = np.empty(0, dtype=np.int64)  # the variables some table reads
 
     def key(self, env: Env, t: Keyed, codes: np.ndarray | None) -> np.ndarray:
@@ -65,7 +69,7 @@ class TableKeys:
             got = every[row] if row < len(every) else plain_key(env, t)
         else:
             got = plain_key(env, t)
-            if codes is not None and self.exact and row is None:
+            if codes is not None and self.exact and row is None and self._met(t.vars):
                 self.rows[t.vars] = len(self.specs)
                 self.specs.append((t.vars, t.strides, 0))
                 self.matrix = None
@@ -85,12 +89,17 @@ class TableKeys:
             if row + len(tables) <= len(every):
                 return every[row:row + len(tables)]
         got = np.stack([plain_key(env, t) for t in tables]) + offsets[:, None]
-        if codes is not None and self.exact and row is None:
+        if codes is not None and self.exact and row is None and self._met(name):
             self.rows[name] = len(self.specs)
             self.specs += [(t.vars, t.strides, int(o))
                            for t, o in zip(tables, offsets.tolist(), strict=True)]
             self.matrix = None
         return got
+
+    def _met(self, name: object) -> bool:
+        """Count a block meeting ``name`` unremembered; whether to remember it now."""
+        self.met[name] = met = self.met.get(name, 0) + 1
+        return met >= REMEMBER_AFTER
 
     def _every(self, codes: np.ndarray) -> np.ndarray:
         """Every remembered table's key on the block of ``codes`` (tables x states)."""
