@@ -85,3 +85,15 @@ def test_tables_laid_end_to_end_get_their_offsets() -> None:
         assert (keys_module.EVERY in env.cache) == (trial >= after)
         if trial >= after:
             assert np.shares_memory(got, env.cache[keys_module.EVERY])
+
+
+def test_first_seen_is_np_unique_with_index_and_inverse() -> None:
+    """The codes module's small-array np.unique: values, first occurrences, inverse."""
+    from prefc.mdp.codes import first_seen
+
+    rng = np.random.default_rng(1)
+    for _ in range(200):
+        a = rng.integers(0, int(rng.integers(1, 50)), int(rng.integers(1, 100)))
+        want = np.unique(a, return_index=True, return_inverse=True)
+        for got, ref in zip(first_seen(a), want, strict=True):
+            assert np.array_equal(got, ref.reshape(-1))

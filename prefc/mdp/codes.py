@@ -173,6 +173,21 @@ def distinct(a: np.ndarray) -> np.ndarray:
     return s[np.concatenate([[True], s[1:] != s[:-1]])] if len(s) else s
 
 
+def first_seen(a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``np.unique(a, return_index=True, return_inverse=True)`` of a non-empty 1-d array,
+    without its wrapper's cost on a small array."""
+    order = np.argsort(a, kind="stable")
+    s = a[order]
+    head = np.empty(len(s), dtype=bool)
+    head[0] = True
+    np.not_equal(s[1:], s[:-1], out=head[1:])
+    group = np.cumsum(head)
+    group -= 1
+    inverse = np.empty(len(a), dtype=np.int64)
+    inverse[order] = group
+    return s[head], order[head], inverse
+
+
 def level_order(starts: np.ndarray, ends: np.ndarray, succ: np.ndarray, max_levels: int
                 ) -> np.ndarray | None:
     """The states reachable from state 0 in breadth-first order, one vectorised step per

@@ -255,7 +255,7 @@ class GraphExplorer:
         ids = self.index.lookup(codes)
         new = ids < 0
         if new.any():  # numbered in the order of their first occurrence
-            u, first, inverse = np.unique(codes[new], return_index=True, return_inverse=True)
+            u, first, inverse = state_codes.first_seen(codes[new])
             order = np.argsort(first, kind="stable")
             rank = np.empty(len(u), dtype=np.int64)
             rank[order] = np.arange(len(u))
