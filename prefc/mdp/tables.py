@@ -188,14 +188,7 @@ def build_split(model: SymbolicModel, cmd: Command, limit: int) -> CommandTable 
     each; None if either does not fit (or a name the table cannot see)."""
     if not _typed(cmd):
         return None
-    base: set[int] = node_variables(model, cmd.node.guard)
-    for br in cmd.branches:
-        if br.node.prob is not None:
-            base |= node_variables(model, br.node.prob)
-    groups: list[tuple[set[int], list[tuple[int, object]]]] = []
-    for k, br in enumerate(cmd.branches):
-        for up in br.updates:
-            groups.append((node_variables(model, up.node.value) | {up.var}, [(k, up)]))
+    base, groups = _split_plan(model, cmd)
     groups = _merged(model, groups, limit)
     if groups is None or not groups:
         return None
@@ -209,6 +202,31 @@ def build_split(model: SymbolicModel, cmd: Command, limit: int) -> CommandTable 
         return None
     table.parts = parts
     return table
+
+
+# (id(model), id(command)) -> (model, command, plan): the variables of a command's parts,
+# found once (a split is tried again at larger limits); the objects kept make the ids unique
+_PLANS: dict[tuple[int, int], tuple[SymbolicModel, Command, tuple]] = {}
+PLANS_KEPT = 4096
+
+
+def _split_plan(model: SymbolicModel, cmd: Command) -> tuple:
+    """The variables of ``cmd``'s guard and probabilities, and each update's with it."""
+    got = _PLANS.get((id(model), id(cmd)))
+    if got is not None and got[0] is model and got[1] is cmd:
+        return got[2]
+    base: set[int] = node_variables(model, cmd.node.guard)
+    for br in cmd.branches:
+        if br.node.prob is not None:
+            base |= node_variables(model, br.node.prob)
+    groups: list[tuple[set[int], list[tuple[int, object]]]] = []
+    for k, br in enumerate(cmd.branches):
+        for up in br.updates:
+            groups.append((node_variables(model, up.node.value) | {up.var}, [(k, up)]))
+    if len(_PLANS) >= PLANS_KEPT:
+        _PLANS.clear()
+    plan = _PLANS[(id(model), id(cmd))] = (model, cmd, (frozenset(base), groups))
+    return plan[2]
 
 
 def _merged(model: SymbolicModel, groups: list, limit: int) -> list | None:
