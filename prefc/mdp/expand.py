@@ -29,13 +29,16 @@ from prefc.base.diagnostics import Label, Reporter
 from prefc.base.source import Span
 from prefc.mdp.codes import FLOAT_EXACT, decode_codes
 from prefc.mdp.combine import Slots, enabled_pairs, gather_slots, merged_rows
+from prefc.mdp.keys import TableKeys
 from prefc.mdp.stacked import stacked_choices
 from prefc.mdp.tables import (
     CommandList,
     CommandTable,
     GuardTable,
     StackTable,
+    UpdatePart,
     build_guard,
+    build_split,
     build_stack,
     build_table,
     read_variables,
@@ -129,6 +132,7 @@ class Expander:
         # cost of a block that does not shrink with the block
         self.evaluated = 0
         self.guards: dict[object, GuardTable | None] = {}
+        self.keys = TableKeys(self.radix, self.mult)
         self.stacks: dict[tuple[int, int], StackTable | CommandList | None] = {}
         fan = 0
         for ai in range(len(model.actions)):
@@ -303,8 +307,8 @@ class Expander:
     # -- tabulated commands (prefc.mdp.tables)
     def _table(self, cmd: Command) -> CommandTable | None:
         """``cmd``'s table, built once the command has been evaluated in a few blocks."""
-        return self._tabulated(self.tables, id(cmd),
-                               lambda limit: build_table(self.m, cmd, None, limit, self.reads))
+        return self._tabulated(self.tables, id(cmd), lambda limit: build_table(
+            self.m, cmd, None, limit, self.reads) or build_split(self.m, cmd, limit))
 
     def stack(self, mi: int, ai: int) -> StackTable | CommandList | None:
         """Module ``mi``'s stacked table for action ``ai``, built after a few blocks; the
@@ -312,7 +316,7 @@ class Expander:
         with the larger limits later blocks allow."""
         got = self.stacks.get((mi, ai))
         if isinstance(got, CommandList):
-            if any(isinstance(t, GuardTable) for t in got.tables):
+            if got.flat is None and any(isinstance(t, GuardTable) for t in got.tables):
                 self._upgrade(got, (mi, ai))
             return got
         return self._tabulated(self.stacks, (mi, ai), lambda limit: build_stack(
@@ -351,22 +355,20 @@ class Expander:
             got = cache[key] = build(table_limit(uses))
         return got
 
-    @staticmethod
-    def table_key(env: Env, t: CommandTable | GuardTable | StackTable) -> np.ndarray:
-        """Each state's index into ``t`` (cached on the block)."""
-        ck = ("table key", t.vars)
-        got = env.cache.get(ck)
-        if got is None:
-            got = None
-            for name, lo, stride in zip(t.names, t.los, t.strides, strict=True):
-                part = env.cols[name] - lo
-                if stride != 1:
-                    part = part * stride
-                got = part if got is None else got + part
-            if got is None:
-                got = np.zeros(env.n, dtype=np.int64)
-            env.cache[ck] = got
-        return got
+    def table_key(self, env: Env, t: CommandTable | GuardTable | StackTable | UpdatePart
+                  ) -> np.ndarray:
+        """Each state's index into ``t`` (cached on the block; :mod:`prefc.mdp.keys`)."""
+        cols = env.cols
+        root = isinstance(cols, Columns) and cols.parent is None
+        return self.keys.key(env, t, cols.codes if root else None)  # type: ignore[union-attr]
+
+    def laid_keys(self, env: Env, name: object, tables: list, offsets: np.ndarray
+                  ) -> np.ndarray:
+        """The keys of ``tables`` laid end to end on the block (tables x states)."""
+        cols = env.cols
+        root = isinstance(cols, Columns) and cols.parent is None
+        return self.keys.laid(env, name, tables, offsets,
+                              cols.codes if root else None)  # type: ignore[union-attr]
 
     def slots(self, cmd: Command, env: Env, idx: np.ndarray) -> Slots:
         """``cmd`` on the states at positions ``idx`` of ``env`` (from its table if it has
@@ -374,8 +376,10 @@ class Expander:
         t = self.tables.get(id(cmd))
         if t is not None:
             k = self.table_key(env, t)[idx]
-            if t.bad is None or not t.bad[k].any():
-                P, D, E = t.P[:, k], t.D[:, k], t.E[:, k]
+            D = self.part_changes(env, t, idx)
+            if D is not None and (t.bad is None or not t.bad[k].any()):
+                P, E = t.P[:, k], t.E[:, k]
+                D = t.D[:, k] if D is True else D
                 sub = None
                 for j, br in enumerate(cmd.branches):
                     if br.prob is not None and self.exact_ok:
@@ -383,6 +387,20 @@ class Expander:
                         self.account(br, P[j], sub, cmd, idx)
                 return Slots(P, D, E)
         return self.command_slots(cmd, env.take(idx), idx)
+
+    def part_changes(self, env: Env, t: CommandTable, idx: np.ndarray
+                     ) -> np.ndarray | bool | None:
+        """The code changes of ``t``'s update parts at the states ``idx`` of ``env``
+        (branches x states), True if it has none, None if one would report something."""
+        if not t.parts:
+            return True
+        D = None
+        for part in t.parts:
+            k = self.table_key(env, part)[idx]
+            if part.bad is not None and part.bad[k].any():
+                return None
+            D = part.D[:, k] if D is None else D + part.D[:, k]
+        return D
 
     def _guard(self, cmd: Command, env: Env, active: np.ndarray) -> np.ndarray:
         """Where ``cmd`` is enabled among the active states (its guard needed only there)."""
