@@ -5,6 +5,7 @@ the translation limits at their boundary, the letter view)."""
 
 from __future__ import annotations
 
+import random
 from contextlib import contextmanager
 
 import numpy as np
@@ -20,6 +21,7 @@ from prefc.logic.families import read_formula
 from prefc.logic.guards import GuardSpace
 from prefc.logic.progression import ltlf_to_dfa_by_letters
 from prefc.logic.symbolic_progression import ltlf_to_symbolic
+from tests.test_automata import random_formula
 from tests.test_symbolic import ATOMS, formula_and_atoms
 
 OPS = ((sym.intersection, explicit.intersection), (sym.union, explicit.union),
@@ -267,9 +269,11 @@ def _passes(f, max_states, max_edges) -> bool:
 
 
 @pytest.mark.xfail(strict=True, reason=(
-    "BDD route: a union whose minimal DFA has 9 guarded edges passes under max_edges=8; "
-    "pair_product checks only the product (the deciding sink absorbed), the quotient is "
-    "never held to the limits (the diagram route checks both and raises)"))
+    "BDD route: the minimal DFA of F a | G d has 9 guarded edges yet passes under "
+    "max_edges=8: pair_product.pair_product appends the sink's self-loop row and "
+    "`continue`s before `n_edges += len(row)`, so the deciding sink's loop is never "
+    "counted, and the quotient is not held to the limits (the diagram route counts the "
+    "product with its sink and the quotient, and raises)"))
 def test_the_bdd_route_never_returns_more_edges_than_its_limit() -> None:
     f = read_formula("F a | G d")
     with route(False):
@@ -337,3 +341,21 @@ def test_three_way_combine_equivalent_and_limits_with_diagram_operands(c1, c2, c
     with route(False):
         u = sym.union(sf, sg)
     assert limited.same_as(u) and limited.n_edges == u.n_edges
+
+
+def test_deeper_random_formulas_on_both_routes() -> None:
+    """Whole translations (products of products) of deeper random formulas over 7 atoms:
+    the same DFA, edge order and edge count on diagrams as on BDDs."""
+    rng = random.Random(2026)
+    atoms = list("abcdefg")
+    for _ in range(250):
+        f = random_formula(rng, atoms, rng.randint(5, 7))
+        with route(False):
+            want = ltlf_to_symbolic(f)
+        if want.n_states > 500:
+            continue
+        with route(True):
+            got = ltlf_to_symbolic(f)
+        assert got.same_as(want) and want.same_as(got), str(f)
+        assert got.n_edges == want.n_edges, str(f)
+        assert keys(got) == keys(want), str(f)
