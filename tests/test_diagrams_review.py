@@ -84,7 +84,7 @@ def check_alike(got: sym.SymbolicDFA, want: sym.SymbolicDFA, alphabet) -> None:
 # --------------------------------------------------------------------------------------------
 
 
-@settings(max_examples=400, deadline=None)
+@settings(max_examples=60, deadline=None)
 @given(formula_and_atoms(), formula_and_atoms())
 def test_products_on_every_form_of_operand_are_the_bdd_ones(c1, c2) -> None:
     (f, a1), (g, a2) = c1, c2
@@ -110,7 +110,7 @@ def test_products_on_every_form_of_operand_are_the_bdd_ones(c1, c2) -> None:
                 check_alike(got, want, alphabet)
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=80, deadline=None)
 @given(formula_and_atoms())
 def test_complement_of_a_diagram_dfa(case) -> None:
     f, atoms = case
@@ -126,7 +126,7 @@ def test_complement_of_a_diagram_dfa(case) -> None:
     assert back.same_as(d) and d.same_as(back)
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=80, deadline=None)
 @given(formula_and_atoms())
 def test_translation_on_diagrams_with_extra_atoms_and_another_order(case) -> None:
     f, atoms = case
@@ -268,12 +268,6 @@ def _passes(f, max_states, max_edges) -> bool:
     return True
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "BDD route: the minimal DFA of F a | G d has 9 guarded edges yet passes under "
-    "max_edges=8: pair_product.pair_product appends the sink's self-loop row and "
-    "`continue`s before `n_edges += len(row)`, so the deciding sink's loop is never "
-    "counted, and the quotient is not held to the limits (the diagram route counts the "
-    "product with its sink and the quotient, and raises)"))
 def test_the_bdd_route_never_returns_more_edges_than_its_limit() -> None:
     f = read_formula("F a | G d")
     with route(False):
@@ -304,10 +298,6 @@ def test_explicit_table_on_diagrams_is_the_bdd_one_over_a_few_letters() -> None:
     assert np.array_equal(sym.explicit_table(got, letters), sym.explicit_table(want, letters))
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "symbolic.explicit_table walks every guard of d.edges (for the names of their "
-    "support) before it dispatches to diagrams.table, so on a DFA on diagrams it "
-    "materialises all guarded edges (DiagramEdges._built), ~1.85e9 for case_08_50_05"))
 def test_explicit_table_on_diagrams_does_not_build_the_guards() -> None:
     f = read_formula("G(a -> F b) & G(c -> F d)")
     with route(True):

@@ -52,6 +52,7 @@ def pair_product(
             out.append(((sink, space.true),))
             if out_keys is not None:
                 out_keys.append([(0, 0)])
+            n_edges += 1  # the sink's loop
             continue
         row: list[tuple[int, Guard]] = []
         row_keys: list[Key] = []

@@ -120,9 +120,12 @@ def _edge_keys(edges: Edges) -> tuple[tuple[int, int], ...]:
 def explicit_table(d: SymbolicDFA, letters: Sequence[Letter]) -> np.ndarray:
     """The transition table of ``d`` over explicit letters (int32, one column per letter)."""
     names = set(d.atoms) | {a for x in letters for a in x}
-    for edges in d.edges:
-        for _, guard in edges:
-            names |= d.space.support(guard)
+    if _on_diagrams(d):
+        names |= set(d.edges.diagrams.atoms)
+    else:
+        for edges in d.edges:
+            for _, guard in edges:
+                names |= d.space.support(guard)
     col = {a: i for i, a in enumerate(sorted(names))}
     bits = np.zeros((len(letters), len(col)), dtype=bool)
     for i, x in enumerate(letters):

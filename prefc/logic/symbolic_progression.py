@@ -422,6 +422,8 @@ def ltlf_to_symbolic(f: Formula, atoms: Sequence[str] | None = None,
             space.var(a)
     with deep_enough(f), paused_gc():
         d = _build(f, _Scratch(f, space), canonical=True)
+    limits = current_limits()  # the result itself: its fresh initial state adds edges
+    limits.check(d.n_states, 0 if limits.max_edges is None else d.n_edges)
     names = tuple(sorted(set(atoms if atoms is not None else ()) | set(f.atoms)))
     return sym.SymbolicDFA(names, d.edges, np.asarray(d.accepting, dtype=bool), d.initial,
                            space)
