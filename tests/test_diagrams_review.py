@@ -6,7 +6,6 @@ the translation limits at their boundary, the letter view)."""
 from __future__ import annotations
 
 import random
-from contextlib import contextmanager
 
 import numpy as np
 import pytest
@@ -23,20 +22,12 @@ from prefc.logic.progression import ltlf_to_dfa_by_letters
 from prefc.logic.symbolic_progression import ltlf_to_symbolic
 from tests.test_automata import random_formula
 from tests.test_symbolic import ATOMS, formula_and_atoms
+from tests.test_symbolic_diagrams import on_diagrams
 
 OPS = ((sym.intersection, explicit.intersection), (sym.union, explicit.union),
        (sym.iff, None))
 
 
-@contextmanager
-def route(on: bool):
-    """Every product on diagrams (``on``) or none (the BDD route)."""
-    old = sym.FLAT_FROM, sym.DIAGRAMS_DEGREE
-    sym.FLAT_FROM, sym.DIAGRAMS_DEGREE = (0, 0.0) if on else (old[0], float("inf"))
-    try:
-        yield
-    finally:
-        sym.FLAT_FROM, sym.DIAGRAMS_DEGREE = old
 OTHER = GuardSpace()  # another variable order: the extra atom first, then ATOMS reversed
 for _atom in ["zz_extra", *reversed(ATOMS)]:
     OTHER.var(_atom)
@@ -88,7 +79,7 @@ def check_alike(got: sym.SymbolicDFA, want: sym.SymbolicDFA, alphabet) -> None:
 @given(formula_and_atoms(), formula_and_atoms())
 def test_products_on_every_form_of_operand_are_the_bdd_ones(c1, c2) -> None:
     (f, a1), (g, a2) = c1, c2
-    with route(False):
+    with on_diagrams(False):
         sf, sg = ltlf_to_symbolic(f, a1), ltlf_to_symbolic(g, a2)
     atoms = sorted(set(a1) | set(a2))
     alphabet = powerset_alphabet(atoms)
@@ -96,7 +87,7 @@ def test_products_on_every_form_of_operand_are_the_bdd_ones(c1, c2) -> None:
     forms_f = (sf, as_diagrams(sf), as_rows(sf))
     forms_g = (sg, as_diagrams(sg), as_rows(sg))
     for op, e_op in OPS:
-        with route(False):
+        with on_diagrams(False):
             want = op(sf, sg)
         oracle = e_op(ef, eg) if e_op else explicit_iff(ef, eg)
         assert sym.to_explicit(want, alphabet).same_as(oracle)
@@ -104,7 +95,7 @@ def test_products_on_every_form_of_operand_are_the_bdd_ones(c1, c2) -> None:
             for y in forms_g:
                 if x is sf and y is sg:
                     continue
-                with route(True):
+                with on_diagrams(True):
                     got = op(x, y)
                 assert isinstance(got.edges, diagrams.DiagramEdges)
                 check_alike(got, want, alphabet)
@@ -133,18 +124,18 @@ def test_translation_on_diagrams_with_extra_atoms_and_another_order(case) -> Non
     extra = [*atoms, "zz_extra"]
     alphabet = powerset_alphabet(extra)
     want = ltlf_to_dfa_by_letters(f, alphabet)
-    with route(False):
+    with on_diagrams(False):
         base = ltlf_to_symbolic(f, extra)
-    with route(True):
+    with on_diagrams(True):
         got = ltlf_to_symbolic(f, extra)
     assert got.atoms == base.atoms == tuple(sorted(extra))
     assert sym.to_explicit(got, alphabet).same_as(want), str(f)
     assert got.same_as(base) and base.same_as(got)
     assert np.array_equal(sym.explicit_table(got, alphabet), sym.explicit_table(base, alphabet))
     other = OTHER
-    with route(False):
+    with on_diagrams(False):
         base2 = ltlf_to_symbolic(f, extra, space=other)
-    with route(True):
+    with on_diagrams(True):
         got2 = ltlf_to_symbolic(f, extra, space=other)
     assert sym.to_explicit(got2, alphabet).same_as(want), str(f)
     assert got2.same_as(base2) and base2.same_as(got2)
@@ -172,17 +163,17 @@ def test_small_and_one_state_operands(left: str, right: str) -> None:
     own_f, own_g = ltlf_to_symbolic(f), ltlf_to_symbolic(g)  # atoms in one operand only
     for op, e_op in OPS:
         oracle = e_op(ef, eg) if e_op else explicit_iff(ef, eg)
-        with route(False):
+        with on_diagrams(False):
             want = op(sf, sg)
         assert sym.to_explicit(want, alphabet).same_as(oracle)
         for x, y in ((as_diagrams(sf), sg), (sf, as_diagrams(sg)),
                      (as_diagrams(sf), as_diagrams(sg))):
-            with route(True):
+            with on_diagrams(True):
                 got = op(x, y)
             check_alike(got, want, alphabet)
-        with route(False):
+        with on_diagrams(False):
             want_own = op(own_f, own_g)
-        with route(True):
+        with on_diagrams(True):
             got_own = op(as_diagrams(own_f), own_g)
             got_own2 = op(own_f, own_g)
         assert got_own.atoms == want_own.atoms
@@ -244,7 +235,7 @@ def test_limits_at_the_boundary_on_diagrams(text: str) -> None:
     result's counts (a passing translation never exceeds its limits), the translation
     under them is the unlimited one, and one less raises with the right reason."""
     f = read_formula(text)
-    with route(True):
+    with on_diagrams(True):
         d = ltlf_to_symbolic(f)
         n, e = d.n_states, d.n_edges
         ns, es = _least_passing(f, True), _least_passing(f, False)
@@ -270,7 +261,7 @@ def _passes(f, max_states, max_edges) -> bool:
 
 def test_the_bdd_route_never_returns_more_edges_than_its_limit() -> None:
     f = read_formula("F a | G d")
-    with route(False):
+    with on_diagrams(False):
         e = ltlf_to_symbolic(f).n_edges
         assert e == 9
         with translation_limits(None, e - 1), pytest.raises(TranslationTooLarge):
@@ -279,7 +270,7 @@ def test_the_bdd_route_never_returns_more_edges_than_its_limit() -> None:
 
 def test_the_diagram_route_never_returns_more_edges_than_its_limit() -> None:
     f = read_formula("F a | G d")
-    with route(True):
+    with on_diagrams(True):
         e = ltlf_to_symbolic(f).n_edges
         with translation_limits(None, e - 1), pytest.raises(TranslationTooLarge):
             ltlf_to_symbolic(f)
@@ -288,9 +279,9 @@ def test_the_diagram_route_never_returns_more_edges_than_its_limit() -> None:
 def test_explicit_table_on_diagrams_is_the_bdd_one_over_a_few_letters() -> None:
     f = read_formula("(G(a -> F b) & G(c -> F d)) | F(a & X c)")
     atoms = ["a", "b", "c", "d"]
-    with route(False):
+    with on_diagrams(False):
         want = ltlf_to_symbolic(f, [*atoms, "e"])
-    with route(True):
+    with on_diagrams(True):
         got = ltlf_to_symbolic(f, [*atoms, "e"])
     assert isinstance(got.edges, diagrams.DiagramEdges)
     letters = list(powerset_alphabet([*atoms, "e"]))[::-3]
@@ -300,7 +291,7 @@ def test_explicit_table_on_diagrams_is_the_bdd_one_over_a_few_letters() -> None:
 
 def test_explicit_table_on_diagrams_does_not_build_the_guards() -> None:
     f = read_formula("G(a -> F b) & G(c -> F d)")
-    with route(True):
+    with on_diagrams(True):
         d = ltlf_to_symbolic(f)
     assert isinstance(d.edges, diagrams.DiagramEdges)
     sym.explicit_table(d, powerset_alphabet(d.atoms))
@@ -317,9 +308,9 @@ def test_three_way_combine_equivalent_and_limits_with_diagram_operands(c1, c2, c
     def majority(m):
         return m.sum(axis=1) >= 2
 
-    with route(False):
+    with on_diagrams(False):
         want = sym.combine([sf, sg, sh], majority)
-    with route(True):
+    with on_diagrams(True):
         got = sym.combine([as_diagrams(sf), sg, as_rows(sh)], majority)
         pair = sym.intersection(sf, sg)
         assert sym.equivalent(pair, as_diagrams(sym.intersection(sf, sg)))
@@ -328,7 +319,7 @@ def test_three_way_combine_equivalent_and_limits_with_diagram_operands(c1, c2, c
             limited = sym.union(as_diagrams(sf), sg)
     assert got.same_as(want)
     assert sym.to_explicit(got, alphabet).same_as(sym.to_explicit(want, alphabet))
-    with route(False):
+    with on_diagrams(False):
         u = sym.union(sf, sg)
     assert limited.same_as(u) and limited.n_edges == u.n_edges
 
@@ -340,11 +331,11 @@ def test_deeper_random_formulas_on_both_routes() -> None:
     atoms = list("abcdefg")
     for _ in range(250):
         f = random_formula(rng, atoms, rng.randint(5, 7))
-        with route(False):
+        with on_diagrams(False):
             want = ltlf_to_symbolic(f)
         if want.n_states > 500:
             continue
-        with route(True):
+        with on_diagrams(True):
             got = ltlf_to_symbolic(f)
         assert got.same_as(want) and want.same_as(got), str(f)
         assert got.n_edges == want.n_edges, str(f)

@@ -40,11 +40,15 @@ def specs(ex: Expander, rng) -> list[Spec]:
     return out
 
 
-def test_every_key_at_once_equals_the_plain_key(monkeypatch) -> None:
+def _expander() -> Expander:
     reporter = Reporter()
     model = check_model(collect(items_of(MODEL), reporter), {})
     assert model is not None
-    ex = Expander(model, reporter)
+    return Expander(model, reporter)
+
+
+def test_every_key_at_once_equals_the_plain_key(monkeypatch) -> None:
+    ex = _expander()
     rng = np.random.default_rng(3)
     tables = specs(ex, rng)
     at_once = 0
@@ -68,10 +72,7 @@ def test_every_key_at_once_equals_the_plain_key(monkeypatch) -> None:
 def test_tables_laid_end_to_end_get_their_offsets() -> None:
     """A layout's keys (each table's key plus its offset) equal the plain ones, and once
     it has been met on REMEMBER_AFTER blocks are rows of the block's keys at once."""
-    reporter = Reporter()
-    model = check_model(collect(items_of(MODEL), reporter), {})
-    assert model is not None
-    ex = Expander(model, reporter)
+    ex = _expander()
     rng = np.random.default_rng(5)
     tables = specs(ex, rng)
     offsets = np.cumsum([0, 40, 7, 900, 3, 12])
