@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from prefc.logic.cube_partition import distinct
+from prefc.logic.cubes import LazyEdges
 from prefc.logic.guards import Guard, GuardSpace
 from prefc.logic.partition import runs
 
@@ -272,6 +273,17 @@ def from_guards(edges: Sequence[Sequence[tuple[int, Guard]]], atoms: Sequence[st
 def _columns(items: Sequence[tuple[int, Guard]]) -> tuple[tuple[int, ...], tuple[Guard, ...]]:
     targets, guards = zip(*items, strict=True)
     return targets, guards
+
+
+def of_edges(edges: Sequence[Any], atoms: Sequence[str], space: GuardSpace) -> Diagrams:
+    """The diagrams of a DFA's edges: kept (``DiagramEdges``), from cube rows
+    (``prefc.logic.cubes.LazyEdges``) or from BDD guards."""
+    if isinstance(edges, DiagramEdges):
+        return edges.diagrams
+    if isinstance(edges, LazyEdges):
+        c = edges.cubes
+        return from_cubes(c.n, c.atoms, c.src, c.tgt, c.pos, c.neg, space)
+    return from_guards(edges, atoms, space)
 
 
 # --------------------------------------------------------------------------------------------

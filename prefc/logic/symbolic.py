@@ -39,9 +39,8 @@ FLAT_FROM = 20_000  # edge pairs (|E_a|·|E_b|) from which a product runs on edg
 CUBES_UP_TO = cubes.MAX_ATOMS  # atoms up to which those run on cube rows (prefc.logic.cubes)
 CUBES_PER_EDGE = 5.0  # row pairs per edge pair up to which they do (bench_ltlf.py: random)
 CUBES_SHARED = 1 / 3  # and the share of atoms both have: most row pairs of more do not meet
-DIAGRAMS_DEGREE = 64.0  # product of the mean out-degrees from which products of FLAT_FROM
-# edge pairs run on shared diagrams (prefc.logic.diagrams): wide products, where a state's
-# targets multiply; deep, narrow ones (counter, nim) stay on rows (bench_ltlf.py)
+DIAGRAMS_DEGREE = 64.0  # mean out-degrees' product from which products (of FLAT_FROM edge
+# pairs) run on diagrams (prefc.logic.diagrams); narrower ones stay on rows (bench_ltlf.py)
 LAZY = (cubes.LazyEdges, diagrams.DiagramEdges)  # edges read off compact forms
 
 
@@ -86,7 +85,7 @@ class SymbolicDFA:
                 and len(self.edges) == len(other.edges))
         if same and (_on_diagrams(self) or _on_diagrams(other)):
             # the order of a state's edges follows from its moves (their least letters)
-            mine, theirs = _diagrams_of(self), _diagrams_of(other)
+            mine, theirs = (diagrams.of_edges(x.edges, x.atoms, x.space) for x in (self, other))
             return diagrams.same_moves(mine, theirs, self.space)
         return same and all(_edge_keys(a) == _edge_keys(b)
                             for a, b in zip(self.edges, other.edges, strict=True))
@@ -514,15 +513,6 @@ def _on_diagrams(d: SymbolicDFA) -> bool:
     return isinstance(d.edges, diagrams.DiagramEdges)
 
 
-def _diagrams_of(d: SymbolicDFA) -> diagrams.Diagrams:
-    if isinstance(d.edges, diagrams.DiagramEdges):
-        return d.edges.diagrams
-    if isinstance(d.edges, cubes.LazyEdges):
-        c = d.edges.cubes
-        return diagrams.from_cubes(c.n, c.atoms, c.src, c.tgt, c.pos, c.neg, d.space)
-    return diagrams.from_guards(d.edges, d.atoms, d.space)
-
-
 def _diagram_combine(a: SymbolicDFA, b: SymbolicDFA, op: Callable[[np.ndarray], np.ndarray],
                      deciding: bool | None) -> SymbolicDFA | None:
     """``combine`` of two DFAs on shared diagrams (``prefc.logic.diagram_product``); None
@@ -531,7 +521,7 @@ def _diagram_combine(a: SymbolicDFA, b: SymbolicDFA, op: Callable[[np.ndarray], 
     if (len(atoms) > diagrams.KEY_ATOMS
             or a.n_states * b.n_states > diagram_product.MAX_PAIRS):
         return None
-    da, db = _diagrams_of(a), _diagrams_of(b)
+    da, db = (diagrams.of_edges(x.edges, x.atoms, x.space) for x in (a, b))
     stop_a, stop_b = ((sinks(a, deciding), sinks(b, deciding)) if deciding is not None
                       else (frozenset(), frozenset()))
     p = diagram_product.product(da, db, a.initial, b.initial, stop_a, stop_b,
