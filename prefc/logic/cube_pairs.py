@@ -34,6 +34,7 @@ from prefc.logic.cubes import (
     grouped_rows,
     layered_product,
     remapped,
+    row_edges,
 )
 from prefc.logic.guards import Guard, GuardSpace
 from prefc.logic.partition import ranges
@@ -96,8 +97,7 @@ class PairEdges:
     b_edges: Sequence
 
     def n_edges(self) -> int:
-        code = self.src * self.n + self.tgt
-        return int(np.count_nonzero(np.r_[True, code[1:] != code[:-1]])) if len(code) else 0
+        return row_edges(self.n, self.src, self.tgt)
 
     @cached_property
     def expanded(self) -> CubeEdges:

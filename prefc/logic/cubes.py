@@ -51,9 +51,7 @@ class CubeEdges:
         return np.searchsorted(self.src, np.arange(self.n + 1))
 
     def n_edges(self) -> int:
-        """Distinct (source, target) pairs."""
-        code = self.src * self.n + self.tgt
-        return int(np.count_nonzero(np.r_[True, code[1:] != code[:-1]])) if len(code) else 0
+        return row_edges(self.n, self.src, self.tgt)
 
     def materialise(self, space: GuardSpace) -> list[tuple[tuple[int, Guard], ...]]:
         """Per state, ``(target, guard)`` in row order, guards as BDDs of ``space``."""
@@ -76,6 +74,12 @@ class CubeEdges:
 
         guards = map(cube, self.pos.tolist(), self.neg.tolist())
         return grouped_rows(self.n, self.src, self.tgt, guards)
+
+
+def row_edges(n: int, src: np.ndarray, tgt: np.ndarray) -> int:
+    """Distinct (source, target) pairs of rows by source, the rows of one edge adjacent."""
+    code = src * n + tgt
+    return int(np.count_nonzero(np.r_[True, code[1:] != code[:-1]])) if len(code) else 0
 
 
 def grouped_rows(n: int, src: np.ndarray, tgt: np.ndarray, guards: Iterable[Guard]

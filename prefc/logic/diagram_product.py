@@ -19,6 +19,7 @@ from prefc.logic.cube_partition import distinct
 from prefc.logic.dfa import dense
 from prefc.logic.diagrams import (
     Diagrams,
+    bucketed,
     count_edges,
     edge_order,
     level_slices,
@@ -26,7 +27,6 @@ from prefc.logic.diagrams import (
     rebuilt,
     relabelled,
 )
-from prefc.logic.partition import runs
 
 MAX_PAIRS = 1 << 26  # state pairs up to which the dense pair index is used
 
@@ -163,15 +163,10 @@ def _bucketed(buckets: list[list[np.ndarray]], code: np.ndarray, A: _Side, B: _S
               ) -> None:
     """Append each pair of references to the bucket of the level it branches at (the
     last bucket: a pair of leaves, or one that decides the product)."""
-    if not len(code):
-        return
     u, v = code // B.width, code % B.width
     lvl = np.minimum(A.level[u], B.level[v])
     lvl[A.stop[u] | B.stop[v]] = len(buckets) - 1
-    order = np.argsort(lvl, kind="stable")
-    lvl = lvl[order]
-    for start, end in zip(*runs(lvl), strict=True):
-        buckets[int(lvl[start])].append(code[order[start:end]])
+    bucketed(buckets, lvl, code)
 
 
 def _member(codes: np.ndarray, known: np.ndarray) -> np.ndarray:
@@ -194,15 +189,13 @@ def minimal(d: Diagrams, output: np.ndarray, initial: int
     level, lo, hi, roots = rebuilt(d.level, d.lo, d.hi, d.roots, states, n_atoms)
     block = dense(np.asarray(output))
     count = int(block.max()) + 1 if n else 0
-    while True:
-        moves = rebuilt(level, lo, hi, roots, block, n_atoms)[3]
+    while True:  # until a round splits no block: its rebuild is then the quotient's
+        q_level, q_lo, q_hi, moves = rebuilt(level, lo, hi, roots, block, n_atoms)
         new = dense(block * (len(level) + n + 1) + (moves + n))
         new_count = int(new.max()) + 1 if n else 0
-        block = new
         if new_count == count:
             break
-        count = new_count
-    q_level, q_lo, q_hi, moves = rebuilt(level, lo, hi, roots, block, n_atoms)
+        block, count = new, new_count
     rep = np.full(count, -1, dtype=np.int64)
     rep[block[::-1]] = states[::-1]  # the first member of each block
     quotient = Diagrams(d.atoms, q_level, q_lo, q_hi, moves[rep])

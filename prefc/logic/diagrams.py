@@ -21,7 +21,7 @@ read off the masks (``leaf_paths``).
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -291,17 +291,23 @@ def of_edges(edges: Sequence[Any], atoms: Sequence[str], space: GuardSpace) -> D
 # --------------------------------------------------------------------------------------------
 
 
-def _by_level(d: Diagrams, buckets: list[list[tuple[np.ndarray, ...]]], ref: np.ndarray,
-              *cols: np.ndarray) -> None:
-    """Append ``(ref, *cols)`` to the bucket of each reference's level."""
-    if not len(ref):
+def bucketed(buckets: list[list[Any]], lvl: np.ndarray, *cols: np.ndarray) -> None:
+    """Append the entries of ``cols`` to the bucket of their level ``lvl``: one tuple of
+    column slices per level met (the bare slice for one column)."""
+    if not len(lvl):
         return
-    lvl = d.ref_level(ref)
     order = np.argsort(lvl, kind="stable")
     lvl = lvl[order]
     for start, end in zip(*runs(lvl), strict=True):
         sel = order[start:end]
-        buckets[int(lvl[start])].append((ref[sel], *(c[sel] for c in cols)))
+        part = tuple(c[sel] for c in cols)
+        buckets[int(lvl[start])].append(part if len(part) > 1 else part[0])
+
+
+def _by_level(d: Diagrams, buckets: list[list[Any]], ref: np.ndarray,
+              *cols: np.ndarray) -> None:
+    """Append ``(ref, *cols)`` to the bucket of each reference's level."""
+    bucketed(buckets, d.ref_level(ref), ref, *cols)
 
 
 def leaf_paths(d: Diagrams, roots: np.ndarray, keyed: bool
@@ -353,17 +359,25 @@ def next_size(size: int, work: int) -> int:
     return max(1, min(4 * size, size * PAIRS_PER_BATCH // max(1, work)))
 
 
+def _leaf_batches(d: Diagrams, keyed: bool
+                  ) -> Iterator[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """``leaf_paths`` of all states, in consecutive batches sized by ``next_size``."""
+    start, size = 0, 1
+    while start < d.n_states:
+        got = leaf_paths(d, d.roots[start:start + size], keyed)
+        yield got
+        start += size
+        size = next_size(size, len(got[0]))
+
+
 def count_edges(d: Diagrams, stop_above: int | None = None) -> int:
     """The guarded edges (distinct (state, target) pairs); with ``stop_above``, counting
     stops as soon as there are more (the count so far is returned)."""
-    total, start, size = 0, 0, 1
-    while start < d.n_states:
-        found = len(leaf_paths(d, d.roots[start:start + size], keyed=False)[0])
-        total += found
+    total = 0
+    for owner, _, _ in _leaf_batches(d, keyed=False):
+        total += len(owner)
         if stop_above is not None and total > stop_above:
             break
-        start += size
-        size = next_size(size, found)
     return total
 
 
@@ -371,13 +385,7 @@ def least_letters(d: Diagrams) -> list[frozenset[str]]:
     """The least letter of every guarded edge (each distinct once), as sets of atoms."""
     n = len(d.atoms)
     names = sorted(d.atoms)
-    keys: list[np.ndarray] = []
-    start, size = 0, 1
-    while start < d.n_states:
-        key = leaf_paths(d, d.roots[start:start + size], keyed=True)[2]
-        keys.append(distinct(key))
-        start += size
-        size = next_size(size, len(key))
+    keys = [distinct(key) for _, _, key in _leaf_batches(d, keyed=True)]
     out = []
     for key in distinct(np.concatenate(keys)).tolist() if keys else []:
         mask = ~key & ((1 << n) - 1)
