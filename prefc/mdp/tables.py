@@ -21,7 +21,7 @@ from dataclasses import dataclass, fields, is_dataclass
 import numpy as np
 
 from prefc.lang import ast
-from prefc.spec.model import PROB_TOLERANCE, Command, SymbolicModel
+from prefc.spec.model import PROB_TOLERANCE, Command, SymbolicModel, Update
 from prefc.spec.values import CExpr, Env, failed_states
 
 TABLE_LIMIT = 1 << 12  # the most valuations a table covers at first (about 0.6 ms) ...
@@ -251,6 +251,17 @@ def _merged(model: SymbolicModel, groups: list, limit: int) -> list | None:
     return out
 
 
+def _code_change(model: SymbolicModel, up: Update, env: Env, used: np.ndarray | None
+                 ) -> tuple[np.ndarray, np.ndarray | None]:
+    """An update's change of the state code per valuation, and where it fails or leaves
+    its variable's range (on ``used`` valuations only, if given)."""
+    var = model.variables[up.var]
+    new, failed = _eval(up.value, env, used)
+    new = new.astype(np.int64, copy=False)
+    out = (new < var.lo) | (new > var.hi)
+    return (new - env.cols[var.name]) * var.mult, _or(failed, out if used is None else out & used)
+
+
 def _update_part(model: SymbolicModel, cmd: Command, var_set: set[int], ups: list,
                  limit: int) -> UpdatePart:
     var_ids = tuple(sorted(var_set))
@@ -260,12 +271,9 @@ def _update_part(model: SymbolicModel, cmd: Command, var_set: set[int], ups: lis
     D = np.zeros((len(cmd.branches), env.n), dtype=np.int64)
     bad: np.ndarray | None = None
     for k, up in ups:
-        var = model.variables[up.var]
-        new, failed = _eval(up.value, env, None)
-        new = new.astype(np.int64, copy=False)
+        change, failed = _code_change(model, up, env, None)
         bad = _or(bad, failed)
-        bad = _or(bad, (new < var.lo) | (new > var.hi))
-        D[k] += (new - env.cols[var.name]) * var.mult
+        D[k] += change
     if bad is not None and not bad.any():
         bad = None
     names = tuple(model.variables[i].name for i in var_ids)
@@ -330,13 +338,9 @@ def _tabulate(model: SymbolicModel, cmd: Command, env: Env, var_ids: tuple[int, 
             E[k] = True
             continue
         for up in br.updates if updates else ():
-            var = model.variables[up.var]
-            used = P[k] > 0
-            new, failed = _eval(up.value, env, used)
-            new = new.astype(np.int64, copy=False)
+            change, failed = _code_change(model, up, env, P[k] > 0)
             bad = _or(bad, failed)
-            bad = _or(bad, ((new < var.lo) | (new > var.hi)) & used)
-            D[k] += (new - env.cols[var.name]) * var.mult
+            D[k] += change
     total = P.sum(axis=0)
     bad = _or(bad, np.abs(total - 1.0) > PROB_TOLERANCE)
     if bad is not None and not bad.any():
